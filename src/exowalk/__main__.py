@@ -1,0 +1,3 @@
+from exowalk.cli import main
+
+main()

@@ -1,0 +1,27 @@
+"""``exowalk bench``: one JSON object of benchmark figures, keys carrying their unit."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli import app
+
+
+@app.command("bench")
+def bench(
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer repetitions (a smoke run).")] = False,
+    only: Annotated[
+        Optional[list[str]], typer.Option("--only", help="Run only these areas (repeatable).")
+    ] = None,
+) -> None:
+    """Time the planner, the controller, the closed loop and the real-time loop."""
+    from exowalk.bench import MODULES, run_all
+
+    known = {m.rsplit(".", 1)[-1] for m in MODULES}
+    for o in only or []:
+        if o not in known:
+            raise typer.BadParameter(f"unknown area {o!r}; known: {sorted(known)}", param_hint="--only")
+    typer.echo(json.dumps(run_all(quick=quick, only=only), indent=2))

@@ -1,0 +1,29 @@
+"""Options and helpers shared by the commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.config import ExowalkConfig, load_config
+from exowalk.errors import ExowalkError
+
+ConfigOpt = Annotated[
+    Optional[Path],
+    typer.Option("--config", help="TOML file overriding the paper's defaults.", show_default=False),
+]
+OutOpt = Annotated[Path, typer.Option("--out", help="Output folder (created if missing).")]
+
+
+def get_config(path: Path | None) -> ExowalkConfig:
+    return load_config(path)
+
+
+def out_dir(path: Path) -> Path:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ExowalkError("--out", f"cannot create {path}: {err.strerror}") from None
+    return path

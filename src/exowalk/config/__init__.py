@@ -1,0 +1,87 @@
+"""Typed, validated parameter sets; the paper's values are the defaults.
+
+``load_config(path)`` reads a TOML file whose tables override the defaults
+(``[gait.step]``, ``[control.pd]`` ...). Unknown keys are rejected. Any problem raises
+:class:`exowalk.errors.ExowalkError` naming the field, which the CLI prints as one line.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import tomli_w
+from pydantic import Field, ValidationError
+
+from exowalk.config.base import StrictModel
+from exowalk.config.body import BodyConfig
+from exowalk.config.control import ControlConfig, PDConfig
+from exowalk.config.gait import GaitConfig, StepConfig
+from exowalk.config.hardware import HardwareConfig
+from exowalk.config.plant import PlantConfig
+from exowalk.errors import ExowalkError
+
+
+class ExowalkConfig(StrictModel):
+    gait: GaitConfig = Field(default_factory=GaitConfig)
+    body: BodyConfig = Field(default_factory=BodyConfig)
+    plant: PlantConfig = Field(default_factory=PlantConfig)
+    control: ControlConfig = Field(default_factory=ControlConfig)
+    hardware: HardwareConfig = Field(default_factory=HardwareConfig)
+
+
+def validation_error_to_exowalk(err: ValidationError, prefix: str = "") -> ExowalkError:
+    """The first problem of a pydantic error as one ExowalkError naming its dotted field."""
+    first = err.errors()[0]
+    loc = ".".join(str(p) for p in first["loc"]) or "config"
+    msg = first["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif "input" in first and first["type"] not in ("missing",):
+        inp = first["input"]
+        if not isinstance(inp, dict):
+            msg = f"{msg} (got {inp!r})"
+    extra = f" (+{len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
+    return ExowalkError(f"{prefix}{loc}", msg + extra)
+
+
+def config_from_dict(data: dict) -> ExowalkConfig:
+    try:
+        return ExowalkConfig.model_validate(data)
+    except ValidationError as err:
+        raise validation_error_to_exowalk(err) from None
+
+
+def load_config(path: str | Path | None = None) -> ExowalkConfig:
+    """The paper's defaults, overridden by the TOML file at ``path`` (if given)."""
+    if path is None:
+        return ExowalkConfig()
+    p = Path(path)
+    if not p.is_file():
+        raise ExowalkError("--config", f"no such file: {p}")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ExowalkError("--config", f"{p} is not valid TOML: {err}") from None
+    return config_from_dict(data)
+
+
+def config_to_toml(cfg: ExowalkConfig) -> str:
+    return tomli_w.dumps(cfg.model_dump(mode="json", exclude_none=True))
+
+
+__all__ = [
+    "BodyConfig",
+    "ControlConfig",
+    "ExowalkConfig",
+    "GaitConfig",
+    "HardwareConfig",
+    "PDConfig",
+    "PlantConfig",
+    "StepConfig",
+    "config_from_dict",
+    "config_to_toml",
+    "load_config",
+]

@@ -1,0 +1,49 @@
+"""Gait parameters of Section II and IV-A (the paper's values are the defaults)."""
+
+from __future__ import annotations
+
+from pydantic import Field, PositiveFloat, model_validator
+
+from exowalk.config.base import StrictModel
+
+
+class StepConfig(StrictModel):
+    """One step of eqs. 12-13: duration T_S, swing-ankle travel L_S, lift h_f.
+
+    ``t_X`` (time the swing ankle passes L_S/2) and ``t_Z`` (time of the highest lift)
+    default to the paper's T_S/1.4 and T_S/1.5 and must lie in (0, T_S).
+    """
+
+    T_S: PositiveFloat = Field(1.3, description="single-step duration [s]")
+    L_S: PositiveFloat = Field(0.66, description="swing-ankle travel in one step [m]")
+    h_f: PositiveFloat = Field(0.05, description="highest ankle lift [m]")
+    t_X: float | None = Field(None, description="time the ankle reaches L_S/2 [s]; default T_S/1.4")
+    t_Z: float | None = Field(None, description="time of the highest ankle lift [s]; default T_S/1.5")
+
+    @model_validator(mode="after")
+    def _defaults_and_limits(self) -> "StepConfig":
+        if self.t_X is None:
+            object.__setattr__(self, "t_X", self.T_S / 1.4)
+        if self.t_Z is None:
+            object.__setattr__(self, "t_Z", self.T_S / 1.5)
+        for name in ("t_X", "t_Z"):
+            v = getattr(self, name)
+            if not (0.0 < v < self.T_S):
+                raise ValueError(f"{name} must lie in (0, T_S={self.T_S:g}) s, got {v:g}")
+        return self
+
+
+class GaitConfig(StrictModel):
+    """LIPM/DCM and gait timing (eqs. 1-13, Section IV-A)."""
+
+    h: PositiveFloat = Field(0.73, description="COM height of the LIPM [m]")
+    g: PositiveFloat = Field(9.8, description="gravitational acceleration [m/s^2]")
+    dT: PositiveFloat = Field(1.3, description="DCM preview time d_T of eq. 9 [s]")
+    T_t: PositiveFloat = Field(0.26, description="length of the smoothing window of eqs. 10-11 [s]")
+    initial_step: StepConfig = Field(
+        default_factory=lambda: StepConfig(T_S=0.65, L_S=0.33, h_f=0.05)
+    )
+    step: StepConfig = Field(default_factory=lambda: StepConfig(T_S=1.3, L_S=0.66, h_f=0.05))
+    stretch: PositiveFloat = Field(2.0, description="time-stretch factor k (t -> k t) for patients")
+    duration: PositiveFloat = Field(50.0, description="length of the walk [s], after stretching")
+    dt: PositiveFloat = Field(0.001, description="sampling period of the trajectory [s]")

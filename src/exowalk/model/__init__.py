@@ -1,0 +1,1 @@
+"""exowalk.model"""
