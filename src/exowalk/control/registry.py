@@ -1,0 +1,54 @@
+"""Controllers by name, as ``--controller NAME`` selects them.
+
+``make_controller(name, cfg, trajectory)`` builds a fresh controller; the trajectory gives
+the period T (and dt) that repetitive controllers need for their memory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from exowalk.config import ExowalkConfig
+from exowalk.control.base import Controller
+from exowalk.errors import ExowalkError
+from exowalk.planning.trajectory import JointTrajectory
+
+Factory = Callable[[ExowalkConfig, JointTrajectory], Controller]
+_FACTORIES: dict[str, Factory] = {}
+
+
+def register(name: str, factory: Factory) -> None:
+    _FACTORIES[name] = factory
+
+
+def names() -> list[str]:
+    _load_builtin()
+    return list(_FACTORIES)
+
+
+def make_controller(name: str, cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    _load_builtin()
+    try:
+        factory = _FACTORIES[name]
+    except KeyError:
+        raise ExowalkError("--controller", f"unknown controller {name!r}; known: {', '.join(_FACTORIES)}") from None
+    return factory(cfg, trajectory)
+
+
+def _pd(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    from exowalk.control.pd import PDController
+
+    return PDController(cfg.control.pd)
+
+
+_BUILTIN_LOADED = False
+
+
+def _load_builtin() -> None:
+    """Register the built-in controllers (lazily, so importing the registry is cheap)."""
+    global _BUILTIN_LOADED
+    if _BUILTIN_LOADED:
+        return
+    _BUILTIN_LOADED = True
+    register("pd", _pd)
+    # Adaptive repetitive variants register here (exowalk.control.arc).
