@@ -51,4 +51,8 @@ def _load_builtin() -> None:
         return
     _BUILTIN_LOADED = True
     register("pd", _pd)
-    # Adaptive repetitive variants register here (exowalk.control.arc).
+    # Adaptive repetitive variants (exowalk.control.arc, built by exowalk.control.variants).
+    from exowalk.control.variants import VARIANTS, make_arc_variant
+
+    for _name in VARIANTS:
+        register(_name, lambda cfg, tr, _n=_name: make_arc_variant(_n, cfg, tr))

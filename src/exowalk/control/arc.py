@@ -1,0 +1,341 @@
+"""Adaptive repetitive controller (ARC), Sections III-B to III-D of the paper.
+
+With e = q - q_d (18) and the filtered error z = Lambda e + de (19), each tick computes::
+
+    tau1 = -alpha^-1 kappa z - beta_hat^T w(x)                                  (48)
+    tau2 = -phi_hat^T s(x),  phi_hat diagonal, so tau2_i = -phi_hat_i s_i       (34)
+    phi_hat_i(t) = sat(phi_hat_i(t - T) + Gamma_i alpha_i s_i z_i)   fully saturated (49)
+    phi_hat_i(t) = sat(phi_hat_i(t - T)) + Gamma_i alpha_i s_i z_i   partially saturated (35)
+    d beta_i/dt  = Phi_i alpha_i w(x) z_i - Phi_i rho beta_i                    (50)
+    Q2_hat       = R_hat + K_d dq,   dR_hat/dt by (54)                          (51)-(55)
+    tau          = sat_{+-tau_max}(tau1 + tau2 - Q2_hat)                        (56)
+
+``sat`` is eq. 31 with the bounds phi_bar_e = [phi_min, phi_max] (the paper: [-1, 1]);
+``s_i = s(t_run)`` with ``s(x) = x / (1 + |x|)`` and t_run the time since the controller's
+first step (the paper's ``s(x(t)) = t / (1 + |t|)``), or ``s(z_i)`` (config ``s_signal``).
+The memory phi_hat(t - T) is indexed by the tick since ``t_learn``, the start of the planned
+periodic cycle; before it phi_hat = 0 and nothing is learned (Assumption 1 holds only in the
+periodic part), and over the first period the memory returns 0 (phi_hat = 0 on [-T, 0]).
+The RBF input is x = [q_d, dq, ddq] with ddq a low-passed backward difference of dq (or the
+reference ddq_d, config ``ddq_source``). The applied (saturated) torque feeds the observer.
+
+Variants (``control/registry.py``): ``arc`` (49) + observer; ``arc-partial`` (35) +
+observer; ``arc-noobserver`` (49) without observer; ``rbf`` (tau1 only).
+
+Safety: a non-finite or absurd (|value| > 1e6) q, dq or reference, or a non-finite result,
+gives zero torque and ``input_fault = 1`` for the tick, and no learned or filtered state is
+updated (the periodic memory carries last period's value forward for that tick).
+
+All state is preallocated; one numba kernel does the whole tick without allocating.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from exowalk.config.control import ARCConfig
+from exowalk.control.memory import PeriodicMemory, mem_read, mem_write
+from exowalk.control.observer import h_term, md_diag, md_dot, observer_advance
+from exowalk.control.rbf import rbf_features, rbf_output
+from exowalk.control.saturation import s as s_fn
+from exowalk.control.saturation import sat
+from exowalk.errors import ExowalkError
+from exowalk.planning.trajectory import Reference
+
+LAW_NONE, LAW_FULL, LAW_PARTIAL = 0, 1, 2
+FAULT_BOUND = 1e6  # rad, rad/s, rad/s^2: any measurement beyond is a sensor fault
+
+# rows of the parameter matrix P (n_params, n)
+P_LAMBDA, P_AK, P_ALPHA, P_GAMMA, P_KD, P_PHI_LO, P_PHI_HI, P_TLIM, P_PHI, P_RHO = range(10)
+# entries of the scalar parameter vector S
+S_DT, S_INV2VAR, S_DDQ_GAIN, S_NINT, S_FRAC, S_TLEARN, S_LAW, S_OBS, S_RBF, S_SMODE, S_DDQMODE = range(11)
+# rows of the state matrix (4, n); row ST_MISC holds [started, t_start, 0...]
+ST_RHAT, ST_DQPREV, ST_DDQ, ST_MISC = range(4)
+# rows of the scratch matrix
+(T_E, T_DE, T_Z, T_V, T_MD, T_MDDOT, T_H, T_NN, T_PHIT, T_S, T_PHAT, T_Q1, T_RAW, T_A) = range(14)
+# rows of the signal matrix
+SIGNALS = ("phi", "tau2", "qhat2", "beta_norm", "z", "vf", "zkz", "dphi", "nn", "tau_saturated")
+G_PHI, G_TAU2, G_QHAT2, G_BNORM, G_Z, G_VF, G_ZKZ, G_DPHI, G_NN, G_SAT, G_FAULT = range(11)
+
+
+@njit(cache=True)
+def _bad(x: np.ndarray) -> bool:
+    for i in range(x.shape[0]):
+        v = x[i]
+        if not (abs(v) <= FAULT_BOUND):  # False for NaN too
+            return True
+    return False
+
+
+@njit(cache=True)
+def _learn_tick(t: float, S: np.ndarray) -> int:
+    """Tick index since t_learn, or -1 before it (or when there is no repetitive law)."""
+    if S[S_LAW] == LAW_NONE:
+        return -1
+    rel = (t - S[S_TLEARN]) / S[S_DT]
+    if rel < -0.5:
+        return -1
+    return int(math.floor(rel + 0.5))
+
+
+@njit(cache=True)
+def arc_step_kernel(
+    t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray,
+    P: np.ndarray, S: np.ndarray, C: np.ndarray, beta: np.ndarray, mem: np.ndarray,
+    st: np.ndarray, tmp: np.ndarray, wx: np.ndarray, tau: np.ndarray, sig: np.ndarray,
+) -> None:
+    """One controller tick (see the module docstring); writes ``tau`` and ``sig``."""
+    n = tau.shape[0]
+    if q.shape[0] != n or dq.shape[0] != n or qd.shape[0] != n or dqd.shape[0] != n or ddqd.shape[0] != n:
+        raise ValueError("q, dq and the reference must have one value per joint")
+    dt = S[S_DT]
+    law = int(S[S_LAW])
+    t_ok = abs(t) < 1e12
+    k = _learn_tick(t, S) if t_ok else -1
+    phit = tmp[T_PHIT]
+    fault = not t_ok or _bad(q) or _bad(dq) or _bad(qd) or _bad(dqd) or _bad(ddqd)
+
+    if not fault:
+        if st[ST_MISC, 0] == 0.0:  # first tick: start the filters and the observer
+            st[ST_MISC, 0] = 1.0
+            st[ST_MISC, 1] = t
+            for i in range(n):
+                st[ST_DQPREV, i] = dq[i]
+                st[ST_DDQ, i] = 0.0
+                st[ST_RHAT, i] = -P[P_KD, i] * dq[i]
+        t_run = t - st[ST_MISC, 1]
+        e, de, z, v = tmp[T_E], tmp[T_DE], tmp[T_Z], tmp[T_V]
+        a, s_vec = tmp[T_A], tmp[T_S]
+        for i in range(n):
+            e[i] = q[i] - qd[i]
+            de[i] = dq[i] - dqd[i]
+            z[i] = P[P_LAMBDA, i] * e[i] + de[i]                     # (19)
+            v[i] = -ddqd[i] + P[P_LAMBDA, i] * de[i]                 # (21)
+            if S[S_DDQMODE] == 0.0:
+                a[i] = st[ST_DDQ, i] + S[S_DDQ_GAIN] * ((dq[i] - st[ST_DQPREV, i]) / dt - st[ST_DDQ, i])
+            else:
+                a[i] = ddqd[i]
+            s_vec[i] = s_fn(t_run) if S[S_SMODE] == 0.0 else s_fn(z[i])
+        # RBF network H = beta^T w(x), x = [q_d, dq, ddq]
+        nn = tmp[T_NN]
+        w = wx[3 * n:]
+        if S[S_RBF] != 0.0:
+            x = wx[:3 * n]
+            for i in range(n):
+                x[i] = qd[i]
+                x[n + i] = dq[i]
+                x[2 * n + i] = a[i]
+            rbf_features(x, C, S[S_INV2VAR], w)
+            rbf_output(beta, w, nn)
+        else:
+            for i in range(n):
+                nn[i] = 0.0
+        # repetitive learning: phi_hat(t) from phi_hat(t - T)
+        if k >= 0:
+            mem_read(mem, k, int(S[S_NINT]), S[S_FRAC], phit)
+        else:
+            for i in range(n):
+                phit[i] = 0.0
+        phi = sig[G_PHI]
+        for i in range(n):
+            if k < 0:
+                phi[i] = 0.0
+            else:
+                r = P[P_GAMMA, i] * P[P_ALPHA, i] * s_vec[i] * z[i]
+                if law == LAW_FULL:
+                    phi[i] = sat(phit[i] + r, P[P_PHI_LO, i], P[P_PHI_HI, i])   # (49)
+                else:
+                    phi[i] = sat(phit[i], P[P_PHI_LO, i], P[P_PHI_HI, i]) + r  # (35)
+        # observer output (55) and the torque (56)
+        md = tmp[T_MD]
+        md_diag(q, md)
+        raw = tmp[T_RAW]
+        for i in range(n):
+            qh = st[ST_RHAT, i] + P[P_KD, i] * dq[i] if S[S_OBS] != 0.0 else 0.0
+            sig[G_QHAT2, i] = qh
+            sig[G_TAU2, i] = -phi[i] * s_vec[i]                                 # (34)
+            raw[i] = -P[P_AK, i] * z[i] - nn[i] + sig[G_TAU2, i] - qh           # (48), (56)
+            if not (abs(raw[i]) < 1e300):
+                fault = True
+
+    if fault:
+        for i in range(n):
+            tau[i] = 0.0
+            sig[G_FAULT, i] = 1.0
+            sig[G_TAU2, i] = 0.0
+            sig[G_SAT, i] = 0.0
+        if k >= 0:  # keep the memory one period long: carry last period's value forward
+            mem_read(mem, k, int(S[S_NINT]), S[S_FRAC], phit)
+            for i in range(n):
+                sig[G_PHI, i] = sat(phit[i], P[P_PHI_LO, i], P[P_PHI_HI, i]) if law == LAW_FULL else phit[i]
+            mem_write(mem, k, sig[G_PHI])
+        return
+
+    # commit: torque, learning, observer, filters, signals
+    for i in range(n):
+        lim = P[P_TLIM, i]
+        r = raw[i]
+        if r > lim:
+            tau[i] = lim
+            sig[G_SAT, i] = 1.0
+        elif r < -lim:
+            tau[i] = -lim
+            sig[G_SAT, i] = 1.0
+        else:
+            tau[i] = r
+            sig[G_SAT, i] = 0.0
+        sig[G_FAULT, i] = 0.0
+    if S[S_RBF] != 0.0:  # (50), explicit Euler; also the weight norms
+        bn = sig[G_BNORM]
+        for i in range(n):
+            bn[i] = 0.0
+        l = beta.shape[0]
+        for j in range(l):
+            wj = w[j]
+            for i in range(n):
+                b = beta[j, i] + dt * P[P_PHI, i] * (P[P_ALPHA, i] * wj * z[i] - P[P_RHO, i] * beta[j, i])
+                beta[j, i] = b
+                bn[i] += b * b
+        for i in range(n):
+            bn[i] = math.sqrt(bn[i])
+    if k >= 0:
+        mem_write(mem, k, sig[G_PHI])
+    if S[S_OBS] != 0.0:  # (54) with the applied torque
+        mddot, h, phat, q1 = tmp[T_MDDOT], tmp[T_H], tmp[T_PHAT], tmp[T_Q1]
+        md_dot(q, dq, mddot)
+        h_term(md, mddot, v, z, h)
+        for i in range(n):
+            phat[i] = nn[i] - h[i]
+            q1[i] = sig[G_PHI, i] * s_vec[i]
+        observer_advance(st[ST_RHAT], P[P_KD], md, phat, tau, q1, sig[G_QHAT2], dt)
+    for i in range(n):
+        st[ST_DDQ, i] = a[i]
+        st[ST_DQPREV, i] = dq[i]
+        sig[G_Z, i] = z[i]
+        sig[G_NN, i] = nn[i]
+        zi2 = z[i] * z[i]
+        sig[G_VF, i] = 0.5 * P[P_ALPHA, i] * md[i] * zi2                       # (22)
+        sig[G_ZKZ, i] = P[P_AK, i] * P[P_ALPHA, i] * zi2                       # z^T kappa z
+        dp = sig[G_PHI, i] - phit[i]
+        sig[G_DPHI, i] = 0.5 * dp * dp / P[P_GAMMA, i]                         # (66)
+
+
+class ARCController:
+    """The adaptive repetitive controller as one object with preallocated state.
+
+    Parameters
+    ----------
+    cfg : the gains (``control.arc``).
+    dt : controller period [s]; the memory holds ``period / dt`` ticks.
+    period : T, the period of the planned cycle [s] (already stretched).
+    t_learn : time [s] at which the periodic cycle, and learning, starts.
+    centres : (nodes, 18) RBF centres (``rbf.centres_on_cycle``).
+    law : ``"full"`` (49), ``"partial"`` (35) or ``"none"`` (no tau2).
+    observer, rbf : use the observer (51)-(55) / the RBF term of (48).
+    torque_limit : |tau| bound per joint [N m] (``None``: unbounded).
+    """
+
+    def __init__(
+        self,
+        cfg: ARCConfig | None = None,
+        *,
+        dt: float,
+        period: float,
+        t_learn: float = 0.0,
+        centres: np.ndarray,
+        law: str = "full",
+        observer: bool = True,
+        rbf: bool = True,
+        torque_limit=None,
+        name: str = "arc",
+    ):
+        cfg = cfg or ARCConfig()
+        self.name = name
+        self.cfg = cfg
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ExowalkError("control.rate_hz", f"controller period must be > 0, got {dt}")
+        if not (period > 0 and math.isfinite(period)):
+            raise ExowalkError("period", f"must be > 0, got {period}")
+        laws = {"none": LAW_NONE, "full": LAW_FULL, "partial": LAW_PARTIAL}
+        if law not in laws:
+            raise ExowalkError("law", f"must be one of {sorted(laws)}, got {law!r}")
+        n = len(cfg.Lambda)
+        centres = np.ascontiguousarray(centres, dtype=np.float64)
+        if centres.ndim != 2 or centres.shape[1] != 3 * n or centres.shape[0] < 1:
+            raise ExowalkError("centres", f"must have shape (nodes, {3 * n}), got {centres.shape}")
+        if not np.isfinite(centres).all():
+            raise ExowalkError("centres", "contain NaN or inf")
+        lim = np.full(n, np.inf) if torque_limit is None else np.asarray(torque_limit, dtype=np.float64)
+        if lim.shape != (n,) or not (lim > 0).all():
+            raise ExowalkError("control.arc.torque_limit", f"needs {n} positive values, got {torque_limit}")
+        self.n = n
+        self.dt = float(dt)
+        self.period = float(period)
+        self.t_learn = float(t_learn)
+        self.memory = PeriodicMemory(period / dt, n)
+        a = np.asarray(cfg.alpha)
+        self._P = np.vstack([
+            cfg.Lambda, np.asarray(cfg.kappa) / a, a, cfg.Gamma, cfg.K_d,
+            np.full(n, cfg.phi_min), np.full(n, cfg.phi_max), lim,
+            np.full(n, cfg.Phi), np.full(n, cfg.rho),
+        ]).astype(np.float64)
+        tau_f = 1.0 / (2.0 * math.pi * cfg.ddq_cutoff_hz)
+        self._S = np.array([
+            self.dt, 1.0 / (2.0 * cfg.variance), self.dt / (tau_f + self.dt),
+            self.memory.n_int, self.memory.frac, self.t_learn,
+            laws[law], float(observer), float(rbf),
+            0.0 if cfg.s_signal == "time" else 1.0,
+            0.0 if cfg.ddq_source == "filtered" else 1.0,
+        ], dtype=np.float64)
+        self._C = centres
+        self._beta = np.empty((centres.shape[0], n))
+        self._st = np.zeros((4, n))
+        self._tmp = np.zeros((14, n))
+        self._wx = np.zeros(3 * n + centres.shape[0])
+        self._tau = np.zeros(n)
+        self._sig = np.zeros((11, n))
+        self._signals = {name: self._sig[i] for i, name in enumerate(SIGNALS)}
+        self._signals["input_fault"] = self._sig[G_FAULT, :1]
+        self.reset()
+
+    # -- protocol -------------------------------------------------------------------------
+    def reset(self) -> None:
+        self._beta[:] = self.cfg.beta0
+        self.memory.reset()
+        self._st[:] = 0.0
+        self._tmp[:] = 0.0
+        self._wx[:] = 0.0
+        self._tau[:] = 0.0
+        self._sig[:] = 0.0
+        self._sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(self._beta.shape[0])
+
+    def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
+        try:
+            arc_step_kernel(t, q, dq, ref.q, ref.dq, ref.ddq, self._P, self._S, self._C,
+                            self._beta, self.memory.buf, self._st, self._tmp, self._wx,
+                            self._tau, self._sig)
+        except Exception:  # lists, ints, odd layouts: convert once and retry (slow path)
+            f = lambda x: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))  # noqa: E731
+            arc_step_kernel(float(t), f(q), f(dq), f(ref.q), f(ref.dq), f(ref.ddq), self._P, self._S,
+                            self._C, self._beta, self.memory.buf, self._st, self._tmp, self._wx,
+                            self._tau, self._sig)
+        return self._tau
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """phi, tau2, qhat2, beta_norm, z, vf (eq. 22 per joint), zkz (z_i kappa_i z_i),
+        dphi (1/2 (phi - phi_T)^2 / Gamma, eq. 66), nn (beta^T w), tau_saturated, input_fault.
+        Views of preallocated arrays, updated by every step."""
+        return self._signals
+
+    # -- inspection -----------------------------------------------------------------------
+    @property
+    def beta(self) -> np.ndarray:
+        return self._beta
+
+    @property
+    def observer_state(self) -> np.ndarray:
+        """R_hat (51)."""
+        return self._st[ST_RHAT]

@@ -1,0 +1,61 @@
+"""The named ARC variants that ``--controller NAME`` selects (registered by ``registry``).
+
+=================  ==========================  ========  =====
+name               repetitive law              observer  RBF
+=================  ==========================  ========  =====
+``arc``            fully saturated (49)        yes       yes
+``arc-partial``    partially saturated (35)    yes       yes
+``arc-noobserver`` fully saturated (49)        no        yes
+``rbf``            none (tau1 of (48) only)    no        yes
+=================  ==========================  ========  =====
+
+Every variant reads its gains from ``control.arc``; the period T and the start of the
+periodic cycle come from the planned trajectory, the RBF centres are placed on its cycle,
+and the torque limit is ``control.arc.torque_limit`` or else the plant's drive limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+VARIANTS: dict[str, dict] = {
+    "arc": {"law": "full", "observer": True, "rbf": True},
+    "arc-partial": {"law": "partial", "observer": True, "rbf": True},
+    "arc-noobserver": {"law": "full", "observer": False, "rbf": True},
+    "rbf": {"law": "none", "observer": False, "rbf": True},
+}
+
+
+def plant_torque_limit(cfg) -> np.ndarray | None:
+    """The drive's |tau| limit per joint from the plant config (``plant.drive``), if any:
+    its ``torque_limit``, else peak_current * torque_constant * ratio * efficiency
+    (the rule of ``config.plant.DriveConfig``). Read from the config only: no plant import."""
+    drive = getattr(getattr(cfg, "plant", None), "drive", None)
+    if drive is None:
+        return None
+    if getattr(drive, "torque_limit", None) is not None:
+        return np.asarray(drive.torque_limit, dtype=np.float64)
+    try:
+        lim = drive.peak_current * drive.torque_constant * drive.ratio * drive.efficiency
+    except AttributeError:
+        return None
+    return np.full(6, float(lim))
+
+
+def make_arc_variant(name: str, cfg, trajectory):
+    """Build the variant ``name`` for the config ``cfg`` and the planned ``trajectory``."""
+    from exowalk.control.arc import ARCController
+    from exowalk.control.rbf import centres_on_cycle
+
+    arc = cfg.control.arc
+    lim = arc.torque_limit if arc.torque_limit is not None else plant_torque_limit(cfg)
+    return ARCController(
+        arc,
+        dt=1.0 / cfg.control.rate_hz,
+        period=trajectory.period,
+        t_learn=trajectory.periodic_start,
+        centres=centres_on_cycle(trajectory, arc.nodes),
+        torque_limit=lim,
+        name=name,
+        **VARIANTS[name],
+    )
