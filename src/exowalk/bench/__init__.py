@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib
 
 MODULES: list[str] = []  # e.g. "exowalk.bench.planning"; each area adds its own line
+MODULES.append("exowalk.bench.control")
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:

@@ -39,7 +39,7 @@ from numba import njit
 from exowalk.config.control import ARCConfig
 from exowalk.control.memory import PeriodicMemory, mem_read, mem_write
 from exowalk.control.observer import h_term, md_diag, md_dot, observer_advance
-from exowalk.control.rbf import rbf_features, rbf_output
+from exowalk.control.rbf import rbf_features, rbf_output, rbf_update
 from exowalk.control.saturation import s as s_fn
 from exowalk.control.saturation import sat
 from exowalk.errors import ExowalkError
@@ -189,18 +189,7 @@ def arc_step_kernel(
             sig[G_SAT, i] = 0.0
         sig[G_FAULT, i] = 0.0
     if S[S_RBF] != 0.0:  # (50), explicit Euler; also the weight norms
-        bn = sig[G_BNORM]
-        for i in range(n):
-            bn[i] = 0.0
-        l = beta.shape[0]
-        for j in range(l):
-            wj = w[j]
-            for i in range(n):
-                b = beta[j, i] + dt * P[P_PHI, i] * (P[P_ALPHA, i] * wj * z[i] - P[P_RHO, i] * beta[j, i])
-                beta[j, i] = b
-                bn[i] += b * b
-        for i in range(n):
-            bn[i] = math.sqrt(bn[i])
+        rbf_update(beta, w, z, P[P_ALPHA], P[P_PHI], P[P_RHO], dt, sig[G_BNORM])
     if k >= 0:
         mem_write(mem, k, sig[G_PHI])
     if S[S_OBS] != 0.0:  # (54) with the applied torque
@@ -290,11 +279,11 @@ class ARCController:
             0.0 if cfg.s_signal == "time" else 1.0,
             0.0 if cfg.ddq_source == "filtered" else 1.0,
         ], dtype=np.float64)
-        self._C = centres
-        self._beta = np.empty((centres.shape[0], n))
+        self._C = np.ascontiguousarray(centres.T)  # (3n, l): kernels keep the node index last
+        self._beta = np.empty((n, centres.shape[0]))  # beta_i as rows
         self._st = np.zeros((4, n))
         self._tmp = np.zeros((14, n))
-        self._wx = np.zeros(3 * n + centres.shape[0])
+        self._wx = np.zeros(3 * n + centres.shape[0])  # [x (3n) | w (l)]
         self._tau = np.zeros(n)
         self._sig = np.zeros((11, n))
         self._signals = {name: self._sig[i] for i, name in enumerate(SIGNALS)}
@@ -310,7 +299,7 @@ class ARCController:
         self._wx[:] = 0.0
         self._tau[:] = 0.0
         self._sig[:] = 0.0
-        self._sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(self._beta.shape[0])
+        self._sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(self._beta.shape[1])
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
         try:
@@ -333,7 +322,8 @@ class ARCController:
     # -- inspection -----------------------------------------------------------------------
     @property
     def beta(self) -> np.ndarray:
-        return self._beta
+        """beta_hat as (l, n): column i is beta_i (a view)."""
+        return self._beta.T
 
     @property
     def observer_state(self) -> np.ndarray:

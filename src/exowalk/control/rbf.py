@@ -29,41 +29,52 @@ from numba import njit
 from exowalk.errors import ExowalkError
 
 
-@njit(cache=True)
-def rbf_features(x: np.ndarray, centres: np.ndarray, inv_2var: float, w: np.ndarray) -> None:
-    """``w_j = exp(-||x - c_j||^2 / (2 var))`` for every centre row ``c_j``."""
-    l, d = centres.shape
+# Kernels keep the node index last (centres as (d, l), weights as (n, l)), so the inner loops
+# over the l nodes are contiguous and vectorise.
+
+@njit(cache=True, fastmath=True)
+def rbf_features(x: np.ndarray, centres_t: np.ndarray, inv_2var: float, w: np.ndarray) -> None:
+    """``w_j = exp(-||x - c_j||^2 / (2 var))``; ``centres_t`` holds the centres as columns (d, l)."""
+    d, l = centres_t.shape
     for j in range(l):
-        acc = 0.0
-        for k in range(d):
-            r = x[k] - centres[j, k]
-            acc += r * r
-        w[j] = math.exp(-acc * inv_2var)
+        w[j] = 0.0
+    for k in range(d):
+        xk = x[k]
+        for j in range(l):
+            r = xk - centres_t[k, j]
+            w[j] += r * r
+    for j in range(l):
+        w[j] = math.exp(-w[j] * inv_2var)
 
 
-@njit(cache=True)
-def rbf_output(beta: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
-    """``out_i = beta_i^T w`` (``beta`` has shape (l, n))."""
-    l, n = beta.shape
+@njit(cache=True, fastmath=True)
+def rbf_output(beta_t: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
+    """``out_i = beta_i^T w``; ``beta_t`` holds beta_i as rows (n, l)."""
+    n, l = beta_t.shape
     for i in range(n):
-        out[i] = 0.0
-    for j in range(l):
-        wj = w[j]
-        for i in range(n):
-            out[i] += beta[j, i] * wj
+        acc = 0.0
+        for j in range(l):
+            acc += beta_t[i, j] * w[j]
+        out[i] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def rbf_update(
-    beta: np.ndarray, w: np.ndarray, z: np.ndarray, alpha: np.ndarray, phi: np.ndarray,
-    rho: np.ndarray, dt: float,
+    beta_t: np.ndarray, w: np.ndarray, z: np.ndarray, alpha: np.ndarray, phi: np.ndarray,
+    rho: np.ndarray, dt: float, norms: np.ndarray,
 ) -> None:
-    """One Euler step of eq. 50: ``beta_i += dt Phi_i (alpha_i w z_i - rho_i beta_i)``."""
-    l, n = beta.shape
-    for j in range(l):
-        wj = w[j]
-        for i in range(n):
-            beta[j, i] += dt * phi[i] * (alpha[i] * wj * z[i] - rho[i] * beta[j, i])
+    """One Euler step of eq. 50, ``beta_i += dt Phi_i (alpha_i w z_i - rho_i beta_i)``, and
+    ``norms_i = ||beta_i||`` after it."""
+    n, l = beta_t.shape
+    for i in range(n):
+        g = dt * phi[i] * alpha[i] * z[i]
+        keep = 1.0 - dt * phi[i] * rho[i]
+        acc = 0.0
+        for j in range(l):
+            b = keep * beta_t[i, j] + g * w[j]
+            beta_t[i, j] = b
+            acc += b * b
+        norms[i] = math.sqrt(acc)
 
 
 def centres_on_cycle(trajectory, n_nodes: int) -> np.ndarray:
