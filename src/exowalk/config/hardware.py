@@ -1,11 +1,169 @@
-"""Real-time loop and joint-bus parameters."""
+"""Real-time loop, joint-bus, drive and safety-supervisor parameters (``[hardware]``).
+
+Lists of six values follow the joint order ``lhp, lkp, rhp, rkp, rhr, lhr``.
+
+Drive defaults (the paper, Section IV, gives only 160:1 harmonic drives, 5000 r/min and
+incremental encoders): a Maxon RE 40 (150 W) class DC motor with a 500-line encoder read in
+quadrature (2000 counts per motor turn) and a 177 mN m rated torque. The CiA-402 target torque
+(0x6071) is in per mille of the rated torque (0x6076). See docs/hardware.md.
+
+Joint limits default to those of the MARCH IV exoskeleton (shared/reference-data.md): hip
+flexion -21..99 deg, hip ab/adduction -18.5..16 deg, knee -5..112 deg.
+"""
 
 from __future__ import annotations
 
-from pydantic import Field, PositiveFloat
+import math
+from typing import Literal
+
+from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
 from exowalk.config.base import StrictModel
+from exowalk.joints import N_JOINTS
+
+_D = math.pi / 180.0
+
+
+def _six(name: str, v: list[float], positive: bool = True) -> list[float]:
+    if len(v) != N_JOINTS:
+        raise ValueError(f"{name} needs {N_JOINTS} values (one per joint), got {len(v)}")
+    out = [float(x) for x in v]
+    if any(not math.isfinite(x) for x in out):
+        raise ValueError(f"{name} must be finite, got {v}")
+    if positive and any(x <= 0.0 for x in out):
+        raise ValueError(f"{name} must be positive, got {v}")
+    return out
+
+
+class DriveConfig(StrictModel):
+    """Scaling between drive units (counts, per mille of rated torque) and joint SI units."""
+
+    gear_ratio: PositiveFloat = Field(160.0, description="motor turns per joint turn (harmonic drive)")
+    counts_per_rev: PositiveInt = Field(2000, description="encoder counts per motor turn (quadrature)")
+    rated_torque: PositiveFloat = Field(0.177, description="motor rated torque 0x6076 [N m]")
+    efficiency: float = Field(1.0, gt=0.0, le=1.0, description="gear efficiency used in the torque scaling")
+    velocity_unit: PositiveFloat = Field(
+        1.0, description="counts/s per unit of 0x606C velocity actual value (Copley: 0.1)"
+    )
+    polarity: list[float] = Field(
+        default_factory=lambda: [1.0] * N_JOINTS, description="+1/-1 per joint: drive sense vs joint sign"
+    )
+    zero_counts: list[float] = Field(
+        default_factory=lambda: [0.0] * N_JOINTS,
+        description="encoder count at joint angle 0, per joint (incremental encoders: from homing)",
+    )
+
+    @field_validator("polarity")
+    @classmethod
+    def _pol(cls, v: list[float]) -> list[float]:
+        v = _six("polarity", v, positive=False)
+        if any(x not in (1.0, -1.0) for x in v):
+            raise ValueError(f"polarity entries must be +1 or -1, got {v}")
+        return v
+
+    @field_validator("zero_counts")
+    @classmethod
+    def _zero(cls, v: list[float]) -> list[float]:
+        return _six("zero_counts", v, positive=False)
+
+
+class CanopenConfig(StrictModel):
+    interface: str = Field("virtual", description="python-can interface (socketcan, pcan, virtual ...)")
+    channel: str = Field("exowalk", description="python-can channel (can0 ...)")
+    bitrate: PositiveInt = Field(1_000_000, description="CAN bit rate [bit/s]")
+    node_ids: list[int] = Field(default_factory=lambda: [1, 2, 3, 4, 5, 6], description="node id per joint")
+    heartbeat_ms: PositiveInt = Field(50, description="drive heartbeat period 0x1017 [ms]")
+    heartbeat_timeout_ms: PositiveInt = Field(200, description="host declares a drive lost after [ms]")
+    simulate_drives: bool = Field(
+        True, description="on the 'virtual' interface, start simulated CiA-402 drives to answer"
+    )
+
+    @field_validator("node_ids")
+    @classmethod
+    def _ids(cls, v: list[int]) -> list[int]:
+        if len(v) != N_JOINTS or len(set(v)) != N_JOINTS or any(not 1 <= x <= 127 for x in v):
+            raise ValueError(f"node_ids needs {N_JOINTS} distinct ids in 1..127, got {v}")
+        return v
+
+
+class EthercatConfig(StrictModel):
+    ifname: str = Field("eth0", description="network interface the EtherCAT segment is on")
+    slaves: list[int] = Field(
+        default_factory=lambda: [0, 1, 2, 3, 4, 5], description="slave position (0-based) per joint"
+    )
+
+
+class SafetyConfig(StrictModel):
+    """Limits the supervisor enforces every cycle (see exowalk.hardware.supervisor)."""
+
+    torque_limit: list[float] = Field(
+        default_factory=lambda: [60.0] * N_JOINTS, description="per-joint torque clamp [N m]"
+    )
+    q_min: list[float] = Field(
+        default_factory=lambda: [-21 * _D, -5 * _D, -21 * _D, -5 * _D, -18.5 * _D, -18.5 * _D],
+        description="hard position limits, lower [rad] (trip beyond)",
+    )
+    q_max: list[float] = Field(
+        default_factory=lambda: [99 * _D, 112 * _D, 99 * _D, 112 * _D, 16 * _D, 16 * _D],
+        description="hard position limits, upper [rad] (trip beyond)",
+    )
+    soft_zone: PositiveFloat = Field(5 * _D, description="width of the damped zone inside each limit [rad]")
+    soft_stiffness: float = Field(200.0, ge=0.0, description="wall stiffness inside the soft zone [N m/rad]")
+    soft_damping: float = Field(5.0, ge=0.0, description="damping toward the limit in the soft zone [N m s/rad]")
+    velocity_limit: list[float] = Field(
+        default_factory=lambda: [3.0] * N_JOINTS,
+        description="|dq| limit [rad/s] (5000 r/min through 160:1 is 3.27 rad/s)",
+    )
+    tracking_error_limit: list[float] = Field(
+        default_factory=lambda: [0.35] * N_JOINTS, description="|q - q_ref| limit [rad]"
+    )
+    jump_limit: PositiveFloat = Field(0.02, description="largest believable encoder step per cycle [rad]")
+    stuck_cycles: PositiveInt = Field(250, description="cycles of an unchanged reading, while the reference moves, that mean a stuck encoder")
+    stuck_speed: PositiveFloat = Field(0.1, description="reference speed above which a joint must move [rad/s]")
+    stale_cycles: PositiveInt = Field(5, description="consecutive cycles without a fresh sample that trip")
+    watchdog_periods: PositiveFloat = Field(20.0, description="a gap between cycle starts above this many periods trips")
+    safe_damping: list[float] = Field(
+        default_factory=lambda: [5.0] * N_JOINTS, description="damping of the safe state [N m s/rad]"
+    )
+    safe_torque: PositiveFloat = Field(20.0, description="largest torque of the safe state [N m]")
+    safe_damp_time: PositiveFloat = Field(0.5, description="damping time before the drives are switched off [s]")
+
+    @field_validator("torque_limit", "velocity_limit", "tracking_error_limit", "safe_damping")
+    @classmethod
+    def _pos(cls, v: list[float], info) -> list[float]:
+        return _six(info.field_name, v)
+
+    @field_validator("q_min", "q_max")
+    @classmethod
+    def _lims(cls, v: list[float], info) -> list[float]:
+        return _six(info.field_name, v, positive=False)
+
+    @model_validator(mode="after")
+    def _order(self) -> "SafetyConfig":
+        for j in range(N_JOINTS):
+            if not self.q_max[j] - self.q_min[j] > 2 * self.soft_zone:
+                raise ValueError(
+                    f"q_max - q_min must exceed 2*soft_zone for every joint (joint {j})"
+                )
+        return self
 
 
 class HardwareConfig(StrictModel):
     period: PositiveFloat = Field(0.001, description="loop period [s]")
+    overrun_policy: Literal["count", "hold", "fade", "stop"] = Field(
+        "hold",
+        description="after an overrun: count it; hold the last torque for one cycle; fade out; stop (trip)",
+    )
+    max_consecutive_overruns: PositiveInt = Field(5, description="this many overruns in a row trip the supervisor")
+    start_ramp: float = Field(2.0, ge=0.0, description="ramp from the current pose onto the gait [s]")
+    stop_fade: float = Field(0.5, ge=0.0, description="torque fade on stop [s]")
+    realtime: bool = Field(True, description="try CPU affinity, SCHED_FIFO and mlockall")
+    cpu: int | None = Field(None, description="CPU to pin the loop to (default: the last allowed one)")
+    priority: int = Field(80, ge=1, le=99, description="SCHED_FIFO priority")
+    spin: float = Field(0.0002, ge=0.0, description="busy-wait this long before each deadline [s]")
+    log_flush: float = Field(0.02, gt=0.0, le=0.05, description="log writer drain interval [s] (<= 50 ms)")
+    log_buffer: PositiveInt = Field(8192, description="ring-buffer rows between loop and log writer")
+    drive: DriveConfig = Field(default_factory=DriveConfig)
+    canopen: CanopenConfig = Field(default_factory=CanopenConfig)
+    ethercat: EthercatConfig = Field(default_factory=EthercatConfig)
+    safety: SafetyConfig = Field(default_factory=SafetyConfig)

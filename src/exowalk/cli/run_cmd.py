@@ -1,0 +1,73 @@
+"""``exowalk run``: the controller in the real-time loop on a joint-bus backend."""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli import app
+from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
+
+
+@app.command("run")
+def run(
+    out: OutOpt,
+    backend: Annotated[str, typer.Option("--backend", help="sim | mock | canopen | ethercat")] = "sim",
+    duration: Annotated[
+        Optional[float], typer.Option("--duration", help="Run this long [s], then fade out; default: until Ctrl-C.")
+    ] = None,
+    controller: Annotated[str, typer.Option("--controller", help="Controller name (pd, arc ...).")] = "pd",
+    config: ConfigOpt = None,
+    realtime: Annotated[
+        Optional[bool],
+        typer.Option("--realtime/--no-realtime", help="Override hardware.realtime (affinity, SCHED_FIFO, mlockall)."),
+    ] = None,
+    estop_key: Annotated[
+        bool, typer.Option("--estop-key/--no-estop-key", help="On a terminal: space/e = e-stop, q = stop.")
+    ] = True,
+) -> None:
+    """Run plan -> controller -> safety supervisor -> bus at the fixed period; log every cycle.
+
+    Writes log.csv (one row per cycle), events.jsonl (safety trips) and timing.json
+    (lateness percentiles, overruns, what real-time features were granted) into --out.
+    SIGINT/SIGTERM fade the torque out and stop; a second SIGINT or SIGUSR1 is an e-stop.
+    """
+    from exowalk.control.registry import make_controller
+    from exowalk.errors import ExowalkError
+    from exowalk.hardware.backends import BACKENDS, open_backend, reference_trajectory, standing_pose
+    from exowalk.hardware.loop import RealtimeLoop
+
+    if backend not in BACKENDS:
+        raise ExowalkError("--backend", f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+    if duration is not None and not (duration > 0 and duration < float("inf")):
+        raise ExowalkError("--duration", f"must be a positive number of seconds, got {duration}")
+    cfg = get_config(config)
+    if realtime is not None:
+        cfg.hardware.realtime = realtime
+    folder = out_dir(out)
+    traj, source = reference_trajectory(cfg)
+    ctrl = make_controller(controller, cfg, traj)
+    bus = open_backend(backend, cfg, q0=standing_pose())
+    try:
+        loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key)
+        res = loop.run()
+    finally:
+        bus.close()
+    tm = res.timing
+    tm["reference"] = source
+    (folder / "timing.json").write_text(json.dumps(tm, indent=2, default=float) + "\n")
+    lat = tm["lateness_us"]
+    print(
+        f"{res.cycles} cycles; lateness p50 {lat.get('p50', float('nan')):.1f} us, p99 {lat.get('p99', float('nan')):.1f} us, "
+        f"p99.9 {lat.get('p999', float('nan')):.1f} us, max {lat.get('max', float('nan')):.1f} us; "
+        f"overruns {tm['overruns']}; safety {res.safety} ({res.trip}); {res.stop_reason}",
+        file=sys.stderr,
+    )
+    for k, v in tm["realtime"].items():
+        if v.startswith("not permitted"):
+            print(f"exowalk: note: {k} {v}", file=sys.stderr)
+    if res.safety != "ok":
+        raise typer.Exit(3)

@@ -1,0 +1,69 @@
+"""The ``sim`` backend: the MuJoCo plant (``exowalk.sim.plant.MujocoPlant``) behind the joint bus.
+
+Each ``write(tau)`` applies the torque (the plant saturates it at the drive limit) and
+advances the plant by one controller period; since the loop runs on wall-clock time, the
+plant runs in real time. ``read`` returns the plant's measured state (encoder-quantised if
+``plant.drive.quantize``). The plant's period is ``1 / control.rate_hz``; it must equal
+``hardware.period``. A skipped loop tick is not simulated: the plant then lags wall time by
+that tick (the loop counts them as ``skipped_ticks``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.errors import ExowalkError
+from exowalk.hardware.bus import JointState
+from exowalk.joints import N_JOINTS
+
+
+class SimBus:
+    name = "sim"
+
+    def __init__(self, cfg: ExowalkConfig, q0: np.ndarray | None = None, horizon: float | None = None):
+        from exowalk.sim.plant import MujocoPlant
+
+        self.period = cfg.hardware.period
+        if abs(1.0 / cfg.control.rate_hz - self.period) > 1e-12:
+            raise ExowalkError(
+                "hardware.period",
+                f"{self.period:g} s must equal 1/control.rate_hz = {1.0 / cfg.control.rate_hz:g} s for the sim backend",
+            )
+        self.plant = MujocoPlant(cfg, horizon=horizon)
+        self.q0 = np.zeros(N_JOINTS) if q0 is None else np.asarray(q0, dtype=np.float64)
+        self.enabled = False
+        self.quick_stopped = False
+        self._zero = np.zeros(N_JOINTS)
+
+    def open(self) -> None:
+        self.plant.reset(self.q0)
+
+    def enable(self, timeout: float = 2.0) -> None:
+        self.enabled = True
+        self.quick_stopped = False
+
+    def read(self, out: JointState) -> JointState:
+        out.q[:] = self.plant.q
+        out.dq[:] = self.plant.dq
+        out.fresh[:] = True
+        out.fault[:] = False
+        out.alive[:] = True
+        out.enabled[:] = self.enabled
+        out.estop = False
+        out.error_code[:] = 0
+        return out
+
+    def write(self, tau: np.ndarray) -> None:
+        applied = self.plant.apply(tau if self.enabled and not self.quick_stopped else self._zero)
+        self._tau = applied
+        self.plant.advance()
+
+    def quick_stop(self) -> None:
+        self.quick_stopped = True
+
+    def disable(self) -> None:
+        self.enabled = False
+
+    def close(self) -> None:
+        self.enabled = False
