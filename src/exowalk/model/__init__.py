@@ -1,1 +1,87 @@
-"""exowalk.model"""
+"""The exoskeleton + wearer model: one description, two engines.
+
+- :func:`describe` (``description.py``): links, joints, masses, inertias, limits, drive.
+- :func:`to_mjcf` / :func:`mujoco_model` (``mjcf.py``) and :func:`to_urdf` /
+  :func:`pinocchio_model` (``urdf.py``) write that one description for MuJoCo and Pinocchio.
+- :func:`plant_model` picks the built-in description or the user's URDF/MJCF
+  (``cfg.plant.user_model``) and returns what the simulator needs.
+- ``disturbances.py``: D(t) and D_d(t) of eq. 14; ``drive.py``: the 160:1 drive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.joints import JOINTS
+from exowalk.model.description import Description, describe
+from exowalk.model.drive import DriveParams, drive_params
+from exowalk.model.mjcf import mujoco_model, to_mjcf
+from exowalk.model.urdf import PinocchioModel, pinocchio_model, to_urdf
+
+
+@dataclass(frozen=True, eq=False)
+class PlantModel:
+    """The compiled MuJoCo model with exowalk's joint maps.
+
+    ``qpos_index[i]`` / ``dof_index[i]``: where ``JOINTS[i]`` sits in ``qpos`` / ``qvel``.
+    ``description`` is None for a user model.
+    """
+
+    mj: mujoco.MjModel
+    qpos_index: np.ndarray
+    dof_index: np.ndarray
+    drive: DriveParams
+    description: Description | None
+    joint_names: dict[str, str]  # exowalk joint -> model joint
+
+    def pinocchio(self, cfg: ExowalkConfig) -> PinocchioModel:
+        if self.description is not None:
+            return pinocchio_model(self.description)
+        from exowalk.model.user import load_user_pinocchio
+
+        return load_user_pinocchio(cfg.plant.user_model, cfg.plant.gravity)
+
+
+def plant_model(cfg: ExowalkConfig) -> PlantModel:
+    """Build the simulated model for ``cfg`` (built-in, or ``cfg.plant.user_model``)."""
+    from exowalk.model.mjcf import INTEGRATORS
+
+    drv = drive_params(cfg.plant.drive)
+    if cfg.plant.user_model is None:
+        desc = describe(cfg)
+        m = mujoco_model(desc, cfg.plant.timestep, cfg.plant.integrator)
+        names = {j: j for j in JOINTS}
+    else:
+        from exowalk.model.user import load_user_mujoco
+
+        desc = None
+        m, names = load_user_mujoco(cfg.plant.user_model)
+        m.opt.timestep = cfg.plant.timestep
+        m.opt.integrator = getattr(mujoco.mjtIntegrator, "mjINT_" + INTEGRATORS[cfg.plant.integrator].upper())
+        m.opt.gravity[:] = (0.0, 0.0, -cfg.plant.gravity)
+    jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, names[j]) for j in JOINTS]
+    return PlantModel(
+        mj=m,
+        qpos_index=np.array([m.jnt_qposadr[i] for i in jid]),
+        dof_index=np.array([m.jnt_dofadr[i] for i in jid]),
+        drive=drv,
+        description=desc,
+        joint_names=names,
+    )
+
+
+__all__ = [
+    "Description",
+    "PinocchioModel",
+    "PlantModel",
+    "describe",
+    "mujoco_model",
+    "pinocchio_model",
+    "plant_model",
+    "to_mjcf",
+    "to_urdf",
+]

@@ -1,0 +1,56 @@
+"""``exowalk simulate``: one closed-loop run on the simulated exoskeleton -> log.csv, metrics.json, Figs. 7-10."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli import app
+from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
+from exowalk.errors import ExowalkError
+
+
+def planned_trajectory(cfg):
+    """The planner's periodic JointTrajectory for ``cfg`` (``exowalk.planning.plan_gait``)."""
+    try:
+        from exowalk.planning import plan_gait
+    except ImportError:
+        raise ExowalkError("planning", "the gait planner (exowalk.planning.plan_gait) is not available") from None
+    return plan_gait(cfg).trajectory
+
+
+@app.command("simulate")
+def simulate(
+    out: OutOpt,
+    controller: Annotated[str, typer.Option("--controller", help="pd, arc, arc-partial, arc-noobserver, rbf ...")] = "pd",
+    duration: Annotated[
+        Optional[float], typer.Option("--duration", help="Seconds to simulate [default: gait.duration].")
+    ] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d [default: plant.seed].")] = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,
+    config: ConfigOpt = None,
+) -> None:
+    """Track the planned gait with a controller on the simulated exoskeleton + wearer."""
+    from exowalk.control.registry import make_controller
+    from exowalk.sim.log import write_log
+    from exowalk.sim.loop import simulate as run
+
+    cfg = get_config(config)
+    if duration is not None and not (duration > 0):
+        raise ExowalkError("--duration", f"must be > 0 s, got {duration}")
+    folder = out_dir(out)
+    traj = planned_trajectory(cfg)
+    ctrl = make_controller(controller, cfg, traj)
+    log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True)
+    write_log(log, folder)
+    if figures:
+        from exowalk.analysis.figures_tracking import tracking_sections
+
+        tracking_sections(folder, controller)
+    m = log.metrics()
+    typer.echo(f"{controller}: {log.duration:.1f} s simulated in {log.wall_s:.2f} s "
+               f"({log.realtime_factor:.0f}x real time), {m['saturated_ticks']} saturated joint-ticks")
+    for j, v in m["joints"].items():
+        typer.echo(f"  {j}: MAE {v['mae_deg']:.3f} deg  RMSE {v['rmse_deg']:.3f} deg")
+    typer.echo(f"wrote {folder / 'log.csv'}, {folder / 'metrics.json'}")

@@ -1,0 +1,108 @@
+"""A user's own exoskeleton, from a URDF or MJCF file, with the six joints mapped by name.
+
+``cfg.plant.user_model = {path = "my_exo.urdf", joints = {lhp = "left_hip_flex", ...}}``.
+The file's masses, inertias, axes and joint damping are used as they are (its axes must follow
+exowalk's signs); the drive's torque limit comes from ``cfg.plant.drive``. Checks, each a
+clear :class:`~exowalk.errors.ExowalkError`: the file exists and parses, every mapped joint
+exists and is a hinge, no mass or principal inertia is negative.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from exowalk.config.plant import UserModelConfig
+from exowalk.errors import ExowalkError
+from exowalk.joints import JOINTS
+
+FIELD = "plant.user_model"
+
+
+def _kind(path: Path) -> str:
+    return "urdf" if path.suffix.lower() == ".urdf" else "mjcf"
+
+
+def _check_masses(root: ET.Element, kind: str, path: Path) -> None:
+    def bad(what: str, owner: str, val: str) -> ExowalkError:
+        return ExowalkError(f"{FIELD}.path", f"{path.name}: {owner} has a negative {what} ({val})")
+
+    if kind == "urdf":
+        for link in root.iter("link"):
+            name = link.get("name", "?")
+            m = link.find("inertial/mass")
+            if m is not None and float(m.get("value", "0")) < 0:
+                raise bad("mass", f"link {name!r}", m.get("value"))
+            I = link.find("inertial/inertia")
+            if I is not None:
+                for k in ("ixx", "iyy", "izz"):
+                    if float(I.get(k, "0")) < 0:
+                        raise bad(f"inertia {k}", f"link {name!r}", I.get(k))
+        return
+    for el in root.iter():
+        owner = f"{el.tag} {el.get('name', '')!r}".strip()
+        if el.tag in ("inertial", "geom", "body") and el.get("mass") is not None and float(el.get("mass")) < 0:
+            raise bad("mass", owner, el.get("mass"))
+        for attr, n in (("diaginertia", 3), ("fullinertia", 3)):
+            if el.get(attr) is not None:
+                vals = [float(x) for x in el.get(attr).split()][:n]
+                if any(v < 0 for v in vals):
+                    raise bad(attr, owner, el.get(attr))
+
+
+def load_user_mujoco(ucfg: UserModelConfig) -> tuple[mujoco.MjModel, dict[str, str]]:
+    """The user's model in MuJoCo and the exowalk-joint -> model-joint name map."""
+    path = Path(ucfg.path)
+    if not path.is_file():
+        raise ExowalkError(f"{FIELD}.path", f"no such file: {path}")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        raise ExowalkError(f"{FIELD}.path", f"{path.name} is not valid XML: {err}") from None
+    kind = _kind(path)
+    if kind == "urdf" and root.tag != "robot":
+        raise ExowalkError(f"{FIELD}.path", f"{path.name}: a URDF's root element must be <robot>")
+    if kind == "mjcf" and root.tag != "mujoco":
+        raise ExowalkError(f"{FIELD}.path", f"{path.name}: an MJCF's root element must be <mujoco>")
+    _check_masses(root, kind, path)
+    # joint names first: a clearer message than MuJoCo's
+    declared = [j.get("name") for j in root.iter("joint") if j.get("name")]
+    for j in JOINTS:
+        name = ucfg.joints[j]
+        if name not in declared:
+            raise ExowalkError(
+                f"{FIELD}.joints.{j}",
+                f"no joint named {name!r} in {path.name}; its joints: {', '.join(declared) or 'none'}",
+            )
+    try:
+        m = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as err:
+        raise ExowalkError(f"{FIELD}.path", f"MuJoCo rejected {path.name}: {err}") from None
+    for j in JOINTS:
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, ucfg.joints[j])
+        if jid < 0:
+            raise ExowalkError(f"{FIELD}.joints.{j}", f"no joint named {ucfg.joints[j]!r} in the compiled model")
+        if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
+            raise ExowalkError(f"{FIELD}.joints.{j}", f"joint {ucfg.joints[j]!r} must be a revolute (hinge) joint")
+    if np.any(m.body_mass < 0):
+        raise ExowalkError(f"{FIELD}.path", f"{path.name}: a body has a negative mass")
+    return m, dict(ucfg.joints)
+
+
+def load_user_pinocchio(ucfg: UserModelConfig, gravity: float):
+    """The user's model in Pinocchio (URDF or MJCF), as a :class:`PinocchioModel`."""
+    import pinocchio as pin
+
+    from exowalk.model.urdf import PinocchioModel, pinocchio_from_urdf
+
+    path = Path(ucfg.path)
+    if _kind(path) == "urdf":
+        return pinocchio_from_urdf(path.read_text(), gravity, None, dict(ucfg.joints))
+    model = pin.buildModelFromMJCF(str(path))
+    model.gravity.linear = np.array([0.0, 0.0, -gravity])
+    qi = [model.idx_qs[model.getJointId(ucfg.joints[j])] for j in JOINTS]
+    vi = [model.idx_vs[model.getJointId(ucfg.joints[j])] for j in JOINTS]
+    return PinocchioModel(model, np.array(qi), np.array(vi))

@@ -1,0 +1,216 @@
+"""The closed loop: a controller at ``cfg.control.rate_hz`` over the MuJoCo plant.
+
+Tick k (t_k = k / rate): read the measured state, fill the reference q_d(t_k), call
+``controller.step(t_k, q, dq, ref)``, saturate and apply the torque, log, and advance the
+plant one period with the torque held (zero-order hold). Row k of the log holds the state the
+controller saw at t_k and the torque applied over [t_k, t_{k+1}). The initial state is
+q_d(0) with zero velocity. The loop allocates nothing per tick: the reference is tabulated
+before the loop and every log array is preallocated. The simulator knows nothing of the
+controller beyond the protocol of ``exowalk.control.base`` (``reset``, ``step``, ``signals``);
+every entry of ``signals()`` is logged per tick (arrays of 6 as ``<name>_<joint>`` columns).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.errors import ExowalkError
+from exowalk.joints import JOINTS, N_JOINTS
+from exowalk.planning.trajectory import JointTrajectory, Reference
+from exowalk.sim import _kernels as K
+from exowalk.sim.plant import MujocoPlant
+
+
+@dataclass(eq=False)
+class SimLog:
+    """One closed-loop run. Arrays are (n,) or (n, 6) in exowalk's joint order."""
+
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    qd: np.ndarray
+    dqd: np.ndarray
+    tau: np.ndarray  # applied (after saturation)
+    tau_cmd: np.ndarray  # what the controller asked for
+    dist_periodic: np.ndarray  # D(t_k)
+    dist_nonperiodic: np.ndarray  # D_d(t_k)
+    signals: dict[str, np.ndarray]
+    saturated_ticks: np.ndarray
+    torque_limit: np.ndarray
+    period: float  # gait period T
+    periodic_start: float
+    seed: int
+    wall_s: float
+    meta: dict = field(default_factory=dict)
+    joints: tuple[str, ...] = JOINTS
+
+    @property
+    def duration(self) -> float:
+        return len(self.t) * (self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.duration / self.wall_s if self.wall_s > 0 else float("inf")
+
+    def metrics(self) -> dict:
+        from exowalk.analysis.metrics import tracking_metrics
+
+        joints = tracking_metrics(self.t, self.q, self.qd, self.joints, self.period, self.periodic_start)
+        for i, j in enumerate(self.joints):
+            joints[j]["saturated_ticks"] = int(self.saturated_ticks[i])
+            joints[j]["max_abs_tau_nm"] = float(np.max(np.abs(self.tau[:, i]))) if len(self.t) else 0.0
+        return {
+            "controller": self.controller,
+            "joints": joints,
+            "seed": self.seed,
+            "duration_s": self.duration,
+            "period_s": self.period,
+            "periodic_start_s": self.periodic_start,
+            "saturated_ticks": int(self.saturated_ticks.sum()),
+            "torque_limit_nm": {j: float(self.torque_limit[i]) for i, j in enumerate(self.joints)},
+            **{k: v for k, v in self.meta.items()},
+        }
+
+
+def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, dq_d, ddq_d at times ``t`` (n,) -> three (n, 6) arrays, equal to ``sample_into``.
+
+    Fast path when every time falls on the trajectory's grid (the usual 1 kHz case): the
+    same wrap as ``JointTrajectory.wrap`` and grid indexing; otherwise ``sample_into`` per time.
+    """
+    tr = trajectory
+    t = np.asarray(t, dtype=np.float64)
+    start = tr.duration - tr.period
+    tw = np.where(t <= tr.duration, t, start + np.mod(t - start, tr.period))
+    x = tw / tr.dt
+    i = np.floor(x).astype(np.int64)
+    s = x - i
+    if np.all((s < 1e-9) | (s > 1.0 - 1e-9)):
+        k = np.where(s > 0.5, i + 1, i)
+        k = np.minimum(k, tr.n_samples - 1)
+        return tr.q[k].copy(), tr.dq[k].copy(), tr.ddq[k].copy()
+    n = len(t)
+    out = (np.zeros((n, N_JOINTS)), np.zeros((n, N_JOINTS)), np.zeros((n, N_JOINTS)))
+    ref = Reference()
+    for m in range(n):
+        tr.sample_into(float(t[m]), ref)
+        out[0][m], out[1][m], out[2][m] = ref.q, ref.dq, ref.ddq
+    return out
+
+
+def _progress(enabled: bool, n: int):
+    if not (enabled and sys.stderr.isatty()):
+        return None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    prog = Progress(TextColumn("simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                    TimeRemainingColumn(), transient=True)
+    prog.start()
+    return prog, prog.add_task("sim", total=n)
+
+
+def simulate(
+    cfg: ExowalkConfig,
+    controller,
+    trajectory: JointTrajectory,
+    duration: float | None = None,
+    seed: int | None = None,
+    progress: bool = False,
+    plant: MujocoPlant | None = None,
+) -> SimLog:
+    """Run ``controller`` on the plant tracking ``trajectory`` for ``duration`` seconds.
+
+    ``duration`` defaults to ``cfg.gait.duration``, ``seed`` (of D_d) to ``cfg.plant.seed``.
+    Raises :class:`ExowalkError` naming the controller if it returns NaN/inf or a torque of
+    the wrong shape.
+    """
+    rate = cfg.control.rate_hz
+    dt = 1.0 / rate
+    duration = cfg.gait.duration if duration is None else float(duration)
+    if not (duration > 0 and np.isfinite(duration)):
+        raise ExowalkError("--duration", f"must be a positive number of seconds, got {duration}")
+    n = max(int(round(duration * rate)), 1)
+    seed = cfg.plant.seed if seed is None else int(seed)
+    if plant is None:
+        plant = MujocoPlant(cfg, seed=seed, horizon=n * dt, gait_period=trajectory.period)
+    name = getattr(controller, "name", type(controller).__name__)
+
+    t = np.arange(n) * dt
+    QD, DQD, DDQD = reference_table(trajectory, t)
+    Q = np.zeros((n, N_JOINTS))
+    DQ = np.zeros((n, N_JOINTS))
+    TAU = np.zeros((n, N_JOINTS))
+    TAUC = np.zeros((n, N_JOINTS))
+
+    plant.reset(QD[0], np.zeros(N_JOINTS))
+    controller.reset()
+    sig0 = controller.signals() if hasattr(controller, "signals") else {}
+    sig_bufs = {k: np.zeros((n, np.asarray(v).size)) for k, v in (sig0 or {}).items()}
+    sig_items = list(sig_bufs.items())
+    signals = controller.signals if sig_items else None
+
+    ref = Reference()
+    rq, rdq, rddq = ref.q, ref.dq, ref.ddq
+    step, apply, advance = controller.step, plant.apply, plant.advance
+    qm, dqm, qt, dqt = plant.q, plant.dq, plant.q_true, plant.dq_true
+    load_row, store_state, store_torque = K.load_row, K.store_state, K.store_torque
+    bar = _progress(progress and n * dt >= 5.0, n)
+    chunk = 1000
+    wall0 = time.perf_counter()
+    k = 0
+    try:
+        for k in range(n):
+            tk = k * dt
+            ref.t = tk
+            load_row(k, QD, DQD, DDQD, rq, rdq, rddq)
+            store_state(k, qt, dqt, Q, DQ)
+            tau = step(tk, qm, dqm, ref)
+            store_torque(k, tau, apply(tau), TAUC, TAU)
+            if signals is not None:
+                sig = signals()
+                for key, buf in sig_items:
+                    buf[k] = sig[key]
+            advance()
+            if bar is not None and k % chunk == 0:
+                bar[0].update(bar[1], completed=k)
+    except ExowalkError as err:
+        raise ExowalkError(f"controller {name!r}", f"torque {err.problem} (at t = {k * dt:.3f} s)") from None
+    finally:
+        if bar is not None:
+            bar[0].stop()
+    wall = time.perf_counter() - wall0
+
+    nd = plant._n_dist
+    idx = np.arange(n) % nd
+    return SimLog(
+        controller=name,
+        t=t,
+        q=Q,
+        dq=DQ,
+        qd=QD,
+        dqd=DQD,
+        tau=TAU,
+        tau_cmd=TAUC,
+        dist_periodic=plant.dist_periodic[idx],
+        dist_nonperiodic=plant.dist_nonperiodic[idx],
+        signals={k: (v[:, 0] if v.shape[1] == 1 else v) for k, v in sig_bufs.items()},
+        saturated_ticks=plant.saturated_ticks.copy(),
+        torque_limit=plant.torque_limit.copy(),
+        period=float(trajectory.period),
+        periodic_start=float(trajectory.periodic_start),
+        seed=seed,
+        wall_s=wall,
+        meta={
+            "rate_hz": rate,
+            "timestep_s": cfg.plant.timestep,
+            "integrator": cfg.plant.integrator,
+            "motor": cfg.plant.drive.motor,
+            "encoder_quantized": bool(cfg.plant.drive.quantize),
+        },
+    )

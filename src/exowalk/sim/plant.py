@@ -1,0 +1,183 @@
+"""The simulated exoskeleton (eq. 14) as a plant stepped at the controller period.
+
+    M(q) q'' + C(q, q') q' + G(q) + D(t) + D_d(t) = sat(tau) - tau_friction(q')
+
+MuJoCo integrates it (``cfg.plant.integrator``, default ``implicitfast``: the joint damping
+is integrated implicitly, so the viscous friction is unconditionally stable; ``rk4`` is the
+choice for energy checks) with ``n_substeps = period / cfg.plant.timestep`` steps per
+controller period, holding torque and disturbance constant over the period (zero-order hold).
+``M`` includes the drive's reflected rotor inertia (joint armature); Coulomb friction is
+MuJoCo's joint ``frictionloss``, viscous friction its joint ``damping``.
+
+Interface (stable; the real-time ``sim`` backend builds on it)::
+
+    plant = MujocoPlant(cfg, seed=None, horizon=None, gait_period=None)
+    plant.reset(q0, dq0)          # state in exowalk's joint order, t = 0, counters cleared
+    applied = plant.apply(tau)    # saturate at the drive limit, count; returns the applied torque
+    plant.advance()               # one controller period: n_substeps MuJoCo steps
+    plant.q, plant.dq, plant.t    # measured state (encoder-quantised if enabled), time [s]
+
+``q``/``dq``/``apply``'s result are arrays owned by the plant, overwritten by the next call.
+``apply`` raises :class:`~exowalk.errors.ExowalkError` for a torque of the wrong shape or
+with NaN/inf. The disturbance tables cover ``horizon`` seconds (rounded up to whole gait
+periods) and repeat beyond it, so D(t) stays periodic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.errors import ExowalkError
+from exowalk.joints import N_JOINTS
+from exowalk.model import PlantModel, plant_model
+from exowalk.model.disturbances import disturbance_table
+from exowalk.sim import _kernels as K
+
+
+def substeps(period: float, timestep: float) -> int:
+    """Number of MuJoCo steps per controller period; the step must divide the period."""
+    n = int(round(period / timestep))
+    if n < 1 or abs(n * timestep - period) > 1e-9 * period:
+        raise ExowalkError(
+            "plant.timestep",
+            f"{timestep:g} s must divide the controller period {period:g} s (e.g. {period / max(n, 1):g} s)",
+        )
+    return n
+
+
+def gait_period_of(cfg: ExowalkConfig) -> float:
+    """T of the repeated cycle: two steps, stretched (Section IV-A: 2 T_S k)."""
+    return 2.0 * cfg.gait.step.T_S * cfg.gait.stretch
+
+
+class MujocoPlant:
+    """The exoskeleton + wearer in MuJoCo, advanced one controller period at a time."""
+
+    def __init__(
+        self,
+        cfg: ExowalkConfig,
+        seed: int | None = None,
+        horizon: float | None = None,
+        gait_period: float | None = None,
+        model: PlantModel | None = None,
+    ):
+        self.cfg = cfg
+        self.period = 1.0 / cfg.control.rate_hz
+        self.n_substeps = substeps(self.period, cfg.plant.timestep)
+        self.pm = model if model is not None else plant_model(cfg)
+        self.model = self.pm.mj
+        self.data = mujoco.MjData(self.model)
+        self.seed = cfg.plant.seed if seed is None else int(seed)
+        self.gait_period = gait_period_of(cfg) if gait_period is None else float(gait_period)
+        drv = self.pm.drive
+        self.torque_limit = drv.torque_limit.copy()
+        self._lo = -self.torque_limit
+        self._counts_per_rad = drv.counts_per_rad
+        self.quantize = cfg.plant.drive.quantize
+
+        # disturbance tables, whole gait periods long when T is a whole number of ticks
+        horizon = cfg.gait.duration if horizon is None else float(horizon)
+        n = max(int(math.ceil(horizon / self.period - 1e-9)), 1)
+        ticks_T = self.gait_period / self.period
+        if abs(ticks_T - round(ticks_T)) < 1e-6 and round(ticks_T) > 0:
+            per = int(round(ticks_T))
+            n = per * int(math.ceil(n / per))
+        self.dist_periodic, self.dist_nonperiodic = disturbance_table(
+            cfg.plant.disturbance, self.gait_period, self.period, n, self.seed
+        )
+        self._dist = self.dist_periodic + self.dist_nonperiodic  # (n, 6), exowalk order
+        self._n_dist = n
+
+        self._qadr = np.ascontiguousarray(self.pm.qpos_index, dtype=np.int64)
+        self._dadr = np.ascontiguousarray(self.pm.dof_index, dtype=np.int64)
+        # cached views into MjData (valid for the life of self.data)
+        self._qpos, self._qvel, self._qfrc = self.data.qpos, self.data.qvel, self.data.qfrc_applied
+        self._qt = np.zeros(N_JOINTS)
+        self._dqt = np.zeros(N_JOINTS)
+        # without quantisation the measured state *is* the true state (same arrays)
+        self._q = np.zeros(N_JOINTS) if self.quantize else self._qt
+        self._dq = np.zeros(N_JOINTS) if self.quantize else self._dqt
+        self._qprev = np.zeros(N_JOINTS)
+        self._tau = np.zeros(N_JOINTS)
+        self.saturated_ticks = np.zeros(N_JOINTS, dtype=np.int64)
+        self.tick = 0
+
+    # -- state ------------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.tick * self.period
+
+    @property
+    def q(self) -> np.ndarray:
+        """Measured joint angles [rad] (quantised to encoder counts if enabled)."""
+        return self._q
+
+    @property
+    def dq(self) -> np.ndarray:
+        """Measured joint velocities [rad/s] (difference of quantised angles if enabled)."""
+        return self._dq
+
+    @property
+    def q_true(self) -> np.ndarray:
+        return self._qt
+
+    @property
+    def dq_true(self) -> np.ndarray:
+        return self._dqt
+
+    def disturbance(self, tick: int | None = None) -> np.ndarray:
+        """D + D_d [N m] held over period ``tick`` (default: the current one)."""
+        return self._dist[(self.tick if tick is None else tick) % self._n_dist]
+
+    def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
+        q = np.asarray(q, dtype=np.float64)
+        dq = np.zeros(N_JOINTS) if dq is None else np.asarray(dq, dtype=np.float64)
+        if q.shape != (N_JOINTS,) or dq.shape != (N_JOINTS,):
+            raise ExowalkError("plant.reset", f"q and dq must have shape ({N_JOINTS},)")
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+            raise ExowalkError("plant.reset", "q and dq must be finite")
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._qadr] = q
+        self.data.qvel[self._dadr] = dq
+        mujoco.mj_forward(self.model, self.data)
+        self.tick = 0
+        self.saturated_ticks[:] = 0
+        self._tau[:] = 0.0
+        self._measure(first=True)
+
+    def _measure(self, first: bool = False) -> None:
+        K.gather(self._qpos, self._qvel, self._qadr, self._dadr, self._qt, self._dqt)
+        if not self.quantize:
+            return
+        c = self._counts_per_rad
+        np.multiply(self._qt, c, out=self._q)
+        np.round(self._q, out=self._q)
+        self._q /= c
+        if first:
+            self._dq[:] = self._dqt
+        else:
+            np.subtract(self._q, self._qprev, out=self._dq)
+            self._dq /= self.period
+        self._qprev[:] = self._q
+
+    # -- stepping ---------------------------------------------------------------------------
+    def apply(self, tau: np.ndarray) -> np.ndarray:
+        """Saturate ``tau`` at the drive limit, count saturated joints; returns the applied torque."""
+        if type(tau) is not np.ndarray or tau.shape != (N_JOINTS,):
+            raise ExowalkError("torque", f"must be an array of shape ({N_JOINTS},), got shape {np.shape(tau)}")
+        if tau.dtype != np.float64:
+            tau = tau.astype(np.float64)
+        if not K.saturate(tau, self.torque_limit, self._tau, self.saturated_ticks):
+            raise ExowalkError("torque", f"is not finite (NaN or inf): {tau.tolist()}")
+        return self._tau
+
+    def advance(self) -> None:
+        """Integrate one controller period with the applied torque and disturbance held."""
+        K.push(self._tau, self._dist, self.tick % self._n_dist, self._qfrc, self._dadr)
+        mujoco.mj_step(self.model, self.data, self.n_substeps)
+        self.tick += 1
+        self._measure()
