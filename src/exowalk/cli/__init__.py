@@ -24,6 +24,7 @@ app = typer.Typer(
 # Sub-command modules register themselves on ``app`` when imported.
 from exowalk.cli import bench_cmd, config_cmd, run_cmd  # noqa: E402,F401
 from exowalk.cli import model_cmd, simulate_cmd  # noqa: E402,F401
+from exowalk.cli import plan_cmd  # noqa: E402,F401
 
 
 def fail(msg: str) -> "typer.Exit":

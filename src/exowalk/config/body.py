@@ -21,5 +21,10 @@ class BodyConfig(StrictModel):
     hip_width: PositiveFloat = Field(
         0.485, description="the paper's 'length of the hip' [m] (see docs/interpretation.md)"
     )
+    hip_spacing: PositiveFloat = Field(
+        0.20,
+        description="lateral distance between the two hip-joint centres (the legs' kinematic "
+        "lines; the feet stand under them) [m]; hip_width is the frame's outer width",
+    )
     foot_length: PositiveFloat = Field(0.275, description="support-polygon length [m]")
     foot_width: PositiveFloat = Field(0.125, description="support-polygon width [m]")

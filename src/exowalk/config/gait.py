@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field, PositiveFloat, model_validator
 
 from exowalk.config.base import StrictModel
@@ -47,3 +49,21 @@ class GaitConfig(StrictModel):
     stretch: PositiveFloat = Field(2.0, description="time-stretch factor k (t -> k t) for patients")
     duration: PositiveFloat = Field(50.0, description="length of the walk [s], after stretching")
     dt: PositiveFloat = Field(0.001, description="sampling period of the trajectory [s]")
+    weight_shift: PositiveFloat = Field(
+        1.0,
+        description="double-support weight shift from standing before the initial step [s] "
+        "(unstretched; see docs/interpretation.md)",
+    )
+    first_swing: Literal["right", "left"] = Field(
+        "right", description="the foot that swings in the initial step"
+    )
+    pelvis_height: PositiveFloat | None = Field(
+        None,
+        description="hip-joint height above the ground [m]; default: the highest constant height "
+        "at which the most extended leg of the plan is at max_leg_extension",
+    )
+    max_leg_extension: float = Field(
+        0.995, gt=0.5, lt=1.0,
+        description="largest hip-to-ankle distance as a fraction of thigh + shank (sets the "
+        "automatic pelvis height)",
+    )

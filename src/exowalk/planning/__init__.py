@@ -2,5 +2,7 @@
 swing ankles, inverse kinematics, and the pipeline that yields a periodic JointTrajectory."""
 
 from exowalk.planning.trajectory import JointTrajectory, Reference
+from exowalk.planning.gait import GaitPlan, plan_gait  # noqa: E402
+from exowalk.planning.io import write_plan  # noqa: E402
 
-__all__ = ["JointTrajectory", "Reference"]
+__all__ = ["GaitPlan", "JointTrajectory", "Reference", "plan_gait", "write_plan"]

@@ -1,0 +1,174 @@
+"""Figures of the walking plan, drawn from the files ``exowalk plan`` writes.
+
+Reads ``trajectory.csv``, ``plan.csv`` and ``plan.json`` in ``out_dir`` (no import of the
+planner), writes PNGs beside them and returns the report sections:
+
+- ``plan_dcm_xy.png`` (the paper's Fig. 5): footsteps, the unsmoothed and the smoothed DCM
+  reference, the DCM that results from eqs. 7 and 9, the ZMP;
+- ``plan_com.png`` (Fig. 6): the COM in the x-y plane and against time;
+- ``plan_ankles.png``: both ankles (x and z against time, z against x);
+- ``plan_joints.png``: the six joint angles over one repeated cycle, in degrees.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from exowalk.analysis.report import Figure, Section, Table
+
+JOINT_ORDER = ("lhp", "lkp", "rhp", "rkp", "rhr", "lhr")
+JOINT_LABEL = {
+    "lhp": "left hip pitch", "lkp": "left knee pitch", "rhp": "right hip pitch",
+    "rkp": "right knee pitch", "rhr": "right hip roll", "lhr": "left hip roll",
+}
+
+
+def _load(out_dir: Path):
+    import pandas as pd
+
+    plan = pd.read_csv(out_dir / "plan.csv")
+    traj = pd.read_csv(out_dir / "trajectory.csv")
+    meta = json.loads((out_dir / "plan.json").read_text())
+    return plan, traj, meta
+
+
+def _feet(ax, meta: dict, t_max: float) -> None:
+    from matplotlib.patches import Rectangle
+
+    g = meta["geometry"]
+    fl, fw = g["foot_length"], g["foot_width"]
+    for side, (x, y) in meta["initial_feet"].items():
+        ax.add_patch(Rectangle((x - fl / 2, y - fw / 2), fl, fw, fill=False, ec="0.6", ls=":"))
+    for i, s in enumerate(meta["footsteps"]):
+        if s["t_start"] > t_max:
+            break
+        col = "tab:blue" if s["side"] == "left" else "tab:red"
+        ax.add_patch(Rectangle((s["zmp_x"] - fl / 2, s["zmp_y"] - fw / 2), fl, fw, fill=True,
+                               fc=col, alpha=0.12, ec=col, lw=0.8,
+                               label=f"{s['side']} stance foot" if i < 2 else None))
+
+
+def _window(plan, meta, n_cycles: float = 2.0):
+    t = plan["t"].to_numpy()
+    t_max = meta["periodic_start_s"] + n_cycles * meta["period_s"]
+    return t <= t_max, t_max
+
+
+def plan_sections(out_dir: Path) -> list[Section]:
+    """Draw the plan figures into ``out_dir`` and return their report section."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    plan, traj, meta = _load(out_dir)
+    sel, t_max = _window(plan, meta)
+    P = {c: plan[c].to_numpy()[sel] for c in plan.columns}
+    figs: list[Figure] = []
+
+    # Fig. 5: DCM in the x-y plane
+    fig, ax = plt.subplots(figsize=(11, 3.8))
+    _feet(ax, meta, t_max)
+    ax.plot(P["dcm_raw_x"], P["dcm_raw_y"], "--", color="0.45", lw=1, label="DCM reference, unsmoothed (eq. 8)")
+    ax.plot(P["dcm_path_x"], P["dcm_path_y"], color="tab:green", lw=2.2, alpha=0.6,
+            label="DCM reference, smoothed (eqs. 10-11)")
+    ax.plot(P["dcm_x"], P["dcm_y"], color="k", lw=0.9, label="DCM from eqs. 7 + 9")
+    ax.plot(P["zmp_x"], P["zmp_y"], color="tab:orange", lw=1, label="ZMP of eq. 9")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="upper left", ncol=3)
+    ax.set_title("DCM and ZMP in the x-y plane (Fig. 5)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "plan_dcm_xy.png", dpi=110)
+    plt.close(fig)
+    figs.append(Figure("plan_dcm_xy.png",
+                       "Fig. 5: footsteps (support polygons), the unsmoothed DCM reference, the smoothed "
+                       "reference, the DCM that integrating eq. 7 under the ZMP of eq. 9 gives, and that "
+                       "ZMP; weight shift, initial step and two repeated cycles. The desired DCM zeta_d "
+                       "fed to eq. 9 (plan.csv dcm_ref) is the reference continued dT ahead and lies far "
+                       "off this plot."))
+
+    # Fig. 6: COM
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6.5))
+    _feet(a1, meta, t_max)
+    a1.plot(P["com_x"], P["com_y"], color="tab:purple", lw=1.6, label="COM (eq. 6)")
+    a1.plot(P["dcm_x"], P["dcm_y"], color="k", lw=0.7, alpha=0.6, label="DCM")
+    a1.set_aspect("equal")
+    a1.set_xlabel("x [m]")
+    a1.set_ylabel("y [m]")
+    a1.legend(fontsize=7, loc="upper left")
+    a1.set_title("COM (Fig. 6)")
+    t = P["t"]
+    a2.plot(t, P["com_y"], color="tab:purple", label="COM y")
+    a2.plot(t, P["dcm_y"], color="k", lw=0.8, label="DCM y")
+    a2.plot(t, P["zmp_y"], color="tab:orange", lw=0.8, label="ZMP y")
+    a3 = a2.twinx()
+    a3.plot(t, P["com_x"], color="tab:green", label="COM x")
+    a3.set_ylabel("x [m]", color="tab:green")
+    a2.set_xlabel("t [s]")
+    a2.set_ylabel("y [m]")
+    a2.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out_dir / "plan_com.png", dpi=110)
+    plt.close(fig)
+    figs.append(Figure("plan_com.png",
+                       "Fig. 6: the COM in the x-y plane and against time (lateral COM, DCM and ZMP; "
+                       "forward COM on the right axis)."))
+
+    # ankles
+    fig, axs = plt.subplots(1, 3, figsize=(13, 3.6))
+    for leg, col in (("l", "tab:blue"), ("r", "tab:red")):
+        axs[0].plot(t, P[f"{leg}ankle_x"], color=col, label=f"{leg} ankle")
+        axs[1].plot(t, P[f"{leg}ankle_z"], color=col)
+        axs[2].plot(P[f"{leg}ankle_x"], P[f"{leg}ankle_z"], color=col)
+    axs[0].plot(t, P["pelvis_x"], color="k", lw=0.8, label="pelvis")
+    axs[0].set_ylabel("x [m]")
+    axs[1].set_ylabel("z [m]")
+    axs[2].set_xlabel("x [m]")
+    axs[2].set_ylabel("z [m]")
+    for a in axs[:2]:
+        a.set_xlabel("t [s]")
+    axs[0].legend(fontsize=7)
+    axs[1].set_title("ankle trajectories (eqs. 12-13)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "plan_ankles.png", dpi=110)
+    plt.close(fig)
+    figs.append(Figure("plan_ankles.png",
+                       "Ankle joints: forward position and height against time, and the swing "
+                       "paths in the sagittal plane (cubic splines through eqs. 12-13)."))
+
+    # joints over one cycle
+    tt = traj["t"].to_numpy()
+    t0, T = meta["periodic_start_s"], meta["period_s"]
+    cyc = (tt >= t0 - 1e-9) & (tt <= t0 + T + 1e-9)
+    fig, axs = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    for i, j in enumerate(JOINT_ORDER):
+        a = axs[i // 2, i % 2]
+        a.plot(tt[cyc] - t0, np.rad2deg(traj[f"q_{j}"].to_numpy()[cyc]), color="tab:red")
+        a.set_title(JOINT_LABEL[j], fontsize=9)
+        a.set_ylabel("deg")
+        a.grid(alpha=0.3)
+    for a in axs[-1]:
+        a.set_xlabel("time in the cycle [s]")
+    fig.tight_layout()
+    fig.savefig(out_dir / "plan_joints.png", dpi=110)
+    plt.close(fig)
+    figs.append(Figure("plan_joints.png",
+                       f"Desired joint angles over one repeated cycle (period {T:g} s, from "
+                       f"t = {t0:g} s), time-stretched by {meta['stretch']:g}."))
+
+    rows = [[JOINT_LABEL[j], round(r["min_deg"], 1), round(r["max_deg"], 1)]
+            for j, r in meta["joint_ranges"].items()]
+    text = [
+        f"omega = {meta['omega']:.3f} 1/s, b = exp(omega dT) = {meta['b']:.1f}; "
+        f"repeated cycle {T:g} s from t = {t0:g} s (stretch {meta['stretch']:g}); "
+        f"pelvis height {meta['geometry']['pelvis_height']:.3f} m; "
+        f"walking speed {meta.get('walking_speed_mps', float('nan')):.3f} m/s.",
+    ]
+    return [Section("Walking plan (Section II)", text=text, figures=figs,
+                    tables=[Table("Joint ranges of the plan (deg)", ["joint", "min", "max"], rows)])]

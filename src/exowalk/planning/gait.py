@@ -1,0 +1,261 @@
+"""The gait pipeline (Section II): gait parameters -> six periodic joint trajectories.
+
+``plan_gait(cfg)``:
+
+1. ``omega = sqrt(g/h)``, ``b = exp(omega dT)`` (eqs. 1, 9);
+2. footsteps and end-of-step DCM targets (:mod:`~exowalk.planning.footsteps`);
+3. the smoothed DCM reference, the desired DCM ``zeta_d``, the ZMP of eq. 9, the DCM of eq. 7
+   and the COM of eq. 6 (:mod:`~exowalk.planning.dcm`, :mod:`~exowalk.planning.smoothing`);
+4. the ankles (eqs. 12-13, :mod:`~exowalk.planning.ankle`);
+5. the pelvis: x, y of the COM, constant height (the highest at which the most extended leg is
+   at ``max_leg_extension`` of thigh + shank, or ``gait.pelvis_height``); the hips
+   ``+-hip_spacing/2`` beside it;
+6. closed-form IK with exact rates (:mod:`~exowalk.planning.ik`);
+7. the time stretch ``t -> k t``: angles unchanged, velocities ``/ k``, accelerations ``/ k^2``.
+
+Everything is evaluated in gait time ``tau = t / k`` on the samples ``t = n dt``; the walk
+is planned far enough ahead that its repeated cycle is periodic to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.errors import ExowalkError
+from exowalk.joints import JOINTS
+from exowalk.planning import ik, lipm
+from exowalk.planning.ankle import SwingShape, ankle_trajectories, swing_shape
+from exowalk.planning.dcm import DCMReference, build_reference, desired_dcm, raw_reference
+from exowalk.planning.footsteps import DOUBLE, Footsteps, plan_footsteps
+from exowalk.planning.trajectory import JointTrajectory
+
+PLAN_COLUMNS: tuple[str, ...] = (
+    "t", "com_x", "com_y", "dcm_x", "dcm_y", "dcm_ref_x", "dcm_ref_y", "zmp_x", "zmp_y",
+    "pelvis_x", "pelvis_y", "pelvis_z", "lhip_x", "lhip_y", "lhip_z", "rhip_x", "rhip_y", "rhip_z",
+    "lankle_x", "lankle_y", "lankle_z", "rankle_x", "rankle_y", "rankle_z",
+    # extensions: the smoothed reference at t, the unsmoothed zigzag, the support state
+    "dcm_path_x", "dcm_path_y", "dcm_raw_x", "dcm_raw_y", "support",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class GaitPlan:
+    """The planned walk. ``trajectory`` is the controller's reference; ``signals`` holds the
+    plan.csv columns (arrays of length N, stretched time ``t``); ``meta`` the plan.json
+    content; ``footsteps`` and ``reference`` the planner's intermediate objects (gait time)."""
+
+    trajectory: JointTrajectory
+    signals: dict[str, np.ndarray]
+    meta: dict
+    footsteps: Footsteps = field(repr=False)
+    reference: DCMReference = field(repr=False)
+    shapes: dict[int, SwingShape] = field(repr=False)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.signals["t"]
+
+    @property
+    def omega(self) -> float:
+        return float(self.meta["omega"])
+
+    @property
+    def period(self) -> float:
+        return self.trajectory.period
+
+    @property
+    def periodic_start(self) -> float:
+        return self.trajectory.periodic_start
+
+    def xy(self, name: str) -> np.ndarray:
+        """(N, 2) array of ``<name>_x, <name>_y``."""
+        return np.stack([self.signals[name + "_x"], self.signals[name + "_y"]], axis=1)
+
+    def xyz(self, name: str) -> np.ndarray:
+        return np.stack([self.signals[name + s] for s in ("_x", "_y", "_z")], axis=1)
+
+
+def _periodic_step(cfg: ExowalkConfig) -> int:
+    """Step whose end starts the repeated cycle: 0 when the initial step is half a stride."""
+    return 0 if abs(cfg.gait.initial_step.L_S - 0.5 * cfg.gait.step.L_S) < 1e-12 else 1
+
+
+def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
+    g, body = cfg.gait, cfg.body
+    k = float(g.stretch)
+    if not k > 0:
+        raise ExowalkError("gait.stretch", f"must be > 0, got {k}")
+    w = lipm.omega(g.g, g.h)
+    b = lipm.preview_gain(w, g.dT)
+    n = int(round(g.duration / g.dt)) + 1
+    t = np.arange(n, dtype=np.float64) * g.dt
+    tau = t / k
+    fs = plan_footsteps(cfg, w, float(tau[-1]))
+    ps = _periodic_step(cfg)
+    period = k * 2.0 * g.step.T_S
+    periodic_start = k * float(fs.t_end[ps])
+    if periodic_start + period > t[-1] + 0.5 * g.dt:
+        raise ExowalkError(
+            "gait.duration",
+            f"must cover the start and one whole cycle: at least {periodic_start + period:g} s, "
+            f"got {g.duration:g} s",
+        )
+    ref = build_reference(fs, w, b, np.zeros(2), ps)
+    ev = ref.evaluate(tau)
+    zeta, zetad = ev["zeta"], ev["zetad"]
+    zeta_d = desired_dcm(zeta, zetad, w, b)
+    zmp = lipm.zmp_control(zeta_d, zeta, b)
+
+    shapes = {
+        0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0])),
+        1: swing_shape(g.step, g.step.T_S - g.T_t),
+    }
+    ank = ankle_trajectories(fs, shapes, body.ankle_height, tau)
+
+    l1, l2 = body.thigh_length, body.shank_length
+    a = fs.half_spacing
+    x, xd, xdd = ev["x"], ev["xd"], ev["xdd"]
+    # pelvis height
+    if g.pelvis_height is None:
+        reach = g.max_leg_extension * (l1 + l2)
+        zmin = np.inf
+        worst = 0.0
+        for side, key in ((1, "l"), (-1, "r")):
+            A = ank[key]
+            dxh = A[:, 0] - x[:, 0]
+            dyh = A[:, 1] - (x[:, 1] + side * a)
+            rh2 = dxh * dxh + dyh * dyh
+            worst = max(worst, float(np.sqrt(rh2.max())))
+            if worst >= reach:
+                break
+            zmin = min(zmin, float(np.min(A[:, 2] + np.sqrt(reach * reach - rh2))))
+        if worst >= reach:
+            raise ExowalkError(
+                "gait.step.L_S",
+                f"unreachable step: the ankle gets {worst:.3f} m (horizontally) from its hip but "
+                f"the legs reach {reach:.3f} m (max_leg_extension x (thigh + shank))",
+            )
+        z_p = zmin
+    else:
+        z_p = float(g.pelvis_height)
+    if z_p <= body.ankle_height + g.step.h_f:
+        raise ExowalkError("gait.pelvis_height", f"the pelvis would be at {z_p:.3f} m, too low")
+
+    pelvis = np.column_stack([x, np.full(n, z_p)])
+    pelvis_d = np.column_stack([xd, np.zeros(n)])
+    pelvis_dd = np.column_stack([xdd, np.zeros(n)])
+    field_name = "gait.step.L_S" if g.pelvis_height is None else "gait.pelvis_height"
+    angles: dict[str, tuple] = {}
+    hips = {}
+    for side, key in ((1, "l"), (-1, "r")):
+        off = np.array([0.0, side * a, 0.0])
+        H = pelvis + off
+        hips[key] = H
+        r = (ank[key] - H, ank[key + "d"] - pelvis_d, ank[key + "dd"] - pelvis_dd)
+        roll, hip, knee = ik.leg_ik(r, side, l1, l2, field=field_name)
+        angles[key + "hr"], angles[key + "hp"], angles[key + "kp"] = roll, hip, knee
+    q = np.column_stack([angles[j][0] for j in JOINTS])
+    dq = np.column_stack([angles[j][1] for j in JOINTS]) / k
+    ddq = np.column_stack([angles[j][2] for j in JOINTS]) / (k * k)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq)) and np.all(np.isfinite(ddq))):
+        raise ExowalkError("gait", "the plan produced non-finite joint angles")
+    traj = JointTrajectory(g.dt, q, dq, ddq, period, periodic_start)
+
+    support = _support(fs, ank, tau)
+    raw = raw_reference(fs, w, tau)
+    pre = np.isnan(raw[:, 0])
+    raw[pre] = zeta[pre]  # the weight shift has no unsmoothed counterpart
+    sig: dict[str, np.ndarray] = {"t": t}
+    for name, arr in (("com", x), ("dcm", zeta), ("dcm_ref", zeta_d), ("zmp", zmp)):
+        sig[name + "_x"], sig[name + "_y"] = arr[:, 0], arr[:, 1]
+    for name, arr in (("pelvis", pelvis), ("lhip", hips["l"]), ("rhip", hips["r"]),
+                      ("lankle", ank["l"]), ("rankle", ank["r"])):
+        for i, s in enumerate("xyz"):
+            sig[f"{name}_{s}"] = arr[:, i]
+    sig["dcm_path_x"], sig["dcm_path_y"] = zeta[:, 0], zeta[:, 1]
+    sig["dcm_raw_x"], sig["dcm_raw_y"] = raw[:, 0], raw[:, 1]
+    sig["support"] = support.astype(np.float64)
+    sig = {c: sig[c] for c in PLAN_COLUMNS}
+    meta = _meta(cfg, fs, w, b, k, z_p, period, periodic_start, float(t[-1]), q)
+    return GaitPlan(traj, sig, meta, fs, ref, shapes)
+
+
+def _support(fs: Footsteps, ank: dict, tau: np.ndarray) -> np.ndarray:
+    """+1 left single support, -1 right, 0 double support, per sample."""
+    ls, rs = ank["l_swing"], ank["r_swing"]
+    out = np.full(len(tau), DOUBLE, dtype=np.int64)
+    out[rs & ~ls] = 1
+    out[ls & ~rs] = -1
+    return out
+
+
+def _side(s: int) -> str:
+    return "left" if s > 0 else "right"
+
+
+def _meta(cfg, fs: Footsteps, w, b, k, z_p, period, periodic_start, t_end, q) -> dict:
+    g, body = cfg.gait, cfg.body
+    phases = [
+        {"name": "weight_shift", "t_start": 0.0, "t_end": k * fs.t_shift},
+        {"name": "initial_step", "t_start": k * fs.t_start[0], "t_end": k * fs.t_end[0]},
+    ]
+    c = 0
+    t0 = k * fs.t_end[0]
+    while t0 < t_end:
+        phases.append({"name": "cycle", "index": c, "t_start": t0, "t_end": t0 + period})
+        t0 += period
+        c += 1
+    steps = []
+    for i in range(fs.n):
+        if k * fs.t_start[i] > t_end:
+            break
+        steps.append({
+            "index": i,
+            "side": _side(int(fs.side[i])),
+            "t_start": k * float(fs.t_start[i]),
+            "t_end": k * float(fs.t_end[i]),
+            "zmp_x": float(fs.p[i, 0]),
+            "zmp_y": float(fs.p[i, 1]),
+            "swing_side": _side(-int(fs.side[i])),
+            "swing_start": k * float(fs.swing_start[i]),
+            "swing_end": k * float(fs.swing_end[i]),
+            "swing_from_x": float(fs.swing_from[i]),
+            "swing_to_x": float(fs.swing_to[i]),
+            "dcm_end_x": float(fs.zeta_E[i, 0]),
+            "dcm_end_y": float(fs.zeta_E[i, 1]),
+        })
+    qd = np.rad2deg(q)
+    ranges = {j: {"min_deg": float(qd[:, i].min()), "max_deg": float(qd[:, i].max())}
+              for i, j in enumerate(JOINTS)}
+    return {
+        "omega": w,
+        "b": b,
+        "h": g.h,
+        "g": g.g,
+        "dT": g.dT,
+        "T_t": g.T_t,
+        "period_s": period,
+        "periodic_start_s": periodic_start,
+        "stretch": k,
+        "dt": g.dt,
+        "duration_s": t_end,
+        "times": "seconds of the stretched trajectory (trajectory.csv's t)",
+        "phases": phases,
+        "footsteps": steps,
+        "initial_feet": {"left": [0.0, fs.half_spacing], "right": [0.0, -fs.half_spacing]},
+        "geometry": {
+            "thigh_length": body.thigh_length,
+            "shank_length": body.shank_length,
+            "ankle_height": body.ankle_height,
+            "hip_spacing": body.hip_spacing,
+            "hip_width": body.hip_width,
+            "foot_length": body.foot_length,
+            "foot_width": body.foot_width,
+            "pelvis_height": z_p,
+        },
+        "joint_ranges": ranges,
+        "walking_speed_mps": float(g.step.L_S / (2.0 * g.step.T_S) / k),
+    }
