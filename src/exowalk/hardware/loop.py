@@ -364,9 +364,10 @@ class RealtimeLoop:
                     last_cmd[:] = tau_cmd
                 if phase == FADE:
                     f = 1.0 - smoothstep((t - fade_start) / fade_T)[0] if fade_T > 0 else 0.0
-                    tau_cmd *= f
-                    if f <= 0.0:
+                    if f <= 1e-9:
+                        f = 0.0
                         phase = DONE
+                    tau_cmd *= f
                 elif phase == DONE:
                     tau_cmd[:] = 0.0
                 tau = sup.step(k, t, start_ns * 1e-9, prev_overrun, meas, ref, tau_cmd)

@@ -1,0 +1,201 @@
+"""The real-time loop: phases, overrun policies, trips in the log, signals, the sim backend.
+
+Timing figures are printed, never asserted (the test machine is shared)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from exowalk.config import ExowalkConfig
+from exowalk.control.pd import PDController
+from exowalk.hardware.backends import open_backend, synthetic_trajectory
+from exowalk.hardware.bus import MockBus
+from exowalk.hardware.log import read_log
+from exowalk.hardware.loop import RealtimeLoop, smoothstep
+from exowalk.joints import JOINTS, columns
+
+
+def _cfg(**hw):
+    cfg = ExowalkConfig()
+    cfg.hardware.realtime = False
+    cfg.hardware.start_ramp = 0.2
+    cfg.hardware.stop_fade = 0.1
+    for k, v in hw.items():
+        setattr(cfg.hardware, k, v)
+    return cfg
+
+
+def _run(tmp_path, cfg, duration=0.5, hook=None, bus=None, traj=None):
+    traj = traj or synthetic_trajectory(5.2)
+    bus = bus or MockBus(cfg.hardware.period, q0=traj.q[0] - 0.02, inertia=0.1, damping=2.0)
+    loop = RealtimeLoop(cfg.hardware, bus, PDController(cfg.control.pd), traj, tmp_path, duration=duration,
+                        install_signals=False, hook=hook)
+    res = loop.run()
+    return res, read_log(tmp_path / "log.csv"), bus
+
+
+def test_smoothstep_ends():
+    assert smoothstep(0.0) == (0.0, 0.0, 0.0)
+    assert smoothstep(1.0) == (1.0, 0.0, 0.0)
+    s, ds, _ = smoothstep(0.5)
+    assert s == pytest.approx(0.5) and ds == pytest.approx(1.875)
+
+
+def test_phases_ramp_gait_fade_done_and_the_log(tmp_path):
+    cfg = _cfg()
+    traj = synthetic_trajectory(5.2)
+    res, d, bus = _run(tmp_path, cfg, duration=0.5, traj=traj)
+    assert res.safety == "ok" and res.stop_reason == "duration reached"
+    assert (d.cycle.to_numpy() == np.arange(len(d))).all()
+    for c in ["cycle", "wall_time", "t", "lateness_us", "compute_us", "phase", "safety", "trip"] + columns("tau"):
+        assert c in d.columns
+    phases = list(dict.fromkeys(d.phase))
+    assert phases == ["ramp", "gait", "fade", "done"]
+    # the ramp starts at the measured pose and ends on the gait's first pose
+    ramp = d[d.phase == "ramp"]
+    np.testing.assert_allclose(ramp[columns("qd")].iloc[0], traj.q[0] - 0.02, atol=1e-12)
+    np.testing.assert_allclose(ramp[columns("dqd")].iloc[0], 0.0, atol=1e-12)
+    g = d[d.phase == "gait"].iloc[0]
+    np.testing.assert_allclose(g[columns("qd")].to_numpy(float), traj.sample(g.t_gait)[0], atol=1e-9)
+    # the fade takes the torque to zero, and the drives end disabled
+    done = d[d.phase == "done"]
+    assert (done[columns("tau")].abs().to_numpy() == 0).all()
+    fade = d[d.phase == "fade"]
+    assert len(fade) > 0 and (fade.t - fade.t.iloc[0]).max() <= cfg.hardware.stop_fade + 1e-9
+    assert not bus.enabled
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["cycles"] == len(d)
+    for k in ("p50", "p99", "p999", "max", "count"):
+        assert k in timing["lateness_us"]
+    assert set(timing["realtime"]) == {"cpu_affinity", "sched_fifo", "mlockall", "timer_slack"}
+    print("mock loop, lateness us:", timing["lateness_us"], "overruns", timing["overruns"])
+
+
+def test_a_trip_is_in_the_log_with_reason_joint_values_and_safe_torque_in_its_cycle(tmp_path):
+    cfg = _cfg()
+    K = 300
+
+    def hook(loop, k):
+        if k == K:
+            loop.bus.nan_joint = 3
+
+    res, d, bus = _run(tmp_path, cfg, duration=1.0, hook=hook)
+    assert res.safety == "off" and res.trip == "sensor_nan"
+    row = d[d.cycle == K].iloc[0]
+    assert row.safety == "off" and row.trip == "sensor_nan" and JOINTS[int(row.trip_joint)] == "rkp"
+    assert (d[d.cycle >= K][columns("tau")].to_numpy() == 0).all()  # safe state in the same cycle
+    assert (d[d.cycle < K].safety == "ok").all()
+    assert bus.quick_stopped and not bus.enabled
+    assert res.stop_reason.startswith("safety trip")
+    ev = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    assert ev[0]["reason"] == "sensor_nan" and ev[0]["joint"] == "rkp" and ev[0]["cycle"] == K
+    # no NaN ever reached the (mock) drive: it would have raised
+
+
+def test_overrun_policy_hold_skips_the_controller_for_one_cycle(tmp_path):
+    cfg = _cfg(overrun_policy="hold", max_consecutive_overruns=3)
+    slow_at = {100, 200}
+
+    class SlowPD(PDController):
+        def __init__(self, *a):
+            super().__init__(*a)
+            self.calls = 0
+
+        def step(self, t, q, dq, ref):
+            self.calls += 1
+            return super().step(t, q, dq, ref)
+
+    ctrl = SlowPD(cfg.control.pd)
+
+    def hook(loop, k):
+        if k in slow_at:
+            time.sleep(0.0025)
+
+    traj = synthetic_trajectory(5.2)
+    loop = RealtimeLoop(cfg.hardware, MockBus(q0=traj.q[0]), ctrl, traj, tmp_path, duration=0.4,
+                        install_signals=False, hook=hook)
+    res = loop.run()
+    d = read_log(tmp_path / "log.csv")
+    assert res.safety == "ok"
+    for k in slow_at:
+        assert d.overrun[k] == 1
+    # every overrun (forced or not) cost exactly one controller call
+    assert ctrl.calls == len(d) - int(d.overrun.sum())
+    assert res.timing["skipped_ticks"] >= 2
+
+
+def test_overrun_policy_stop_trips(tmp_path):
+    cfg = _cfg(overrun_policy="stop")
+
+    def hook(loop, k):
+        if k == 150:
+            time.sleep(0.003)
+
+    res, d, _ = _run(tmp_path, cfg, duration=0.5, hook=hook)
+    assert res.trip == "overrun"
+    k0 = int(d.cycle[d.overrun == 1].iloc[0])
+    assert k0 <= 150 and (d.safety[:k0 + 1] == "ok").all() and d.safety[k0 + 1] == "damping"
+
+
+def test_overrun_policy_fade(tmp_path):
+    cfg = _cfg(overrun_policy="fade", start_ramp=0.05)
+
+    def hook(loop, k):
+        if k == 120:
+            time.sleep(0.003)
+
+    res, d, _ = _run(tmp_path, cfg, duration=5.0, hook=hook)
+    assert res.safety == "ok" and "overrun" in res.stop_reason
+    k0 = int(d.cycle[d.overrun == 1].iloc[0])
+    assert k0 <= 120 and d.phase[k0] != "fade" and d.phase[k0 + 1] == "fade" and len(d) < 1000
+
+
+def _cli(args, **kw):
+    return subprocess.run([sys.executable, "-m", "exowalk", *args], capture_output=True, text=True, timeout=120, **kw)
+
+
+def test_run_rejects_bad_arguments_in_one_line(tmp_path):
+    r = _cli(["run", "--backend", "nope", "--out", str(tmp_path)])
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--backend" in r.stderr
+    r = _cli(["run", "--backend", "mock", "--duration", "-1", "--out", str(tmp_path)])
+    assert r.returncode == 2 and "--duration" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sigterm_fades_and_exits_cleanly(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "exowalk", "run", "--backend", "mock", "--no-realtime",
+                             "--no-estop-key", "--out", str(tmp_path)], stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "log.csv"
+    t0 = time.time()
+    while not (log.exists() and log.stat().st_size > 20000):
+        assert proc.poll() is None and time.time() - t0 < 60
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["stop_reason"] == "SIGTERM" and timing["safety"] == "ok"
+    d = read_log(log)
+    assert d.phase.iloc[-1] == "done" and "fade" in set(d.phase)
+
+
+def test_sim_backend_holds_its_period_for_two_seconds(tmp_path):
+    """The MuJoCo plant in real time under PD: figures printed, not asserted."""
+    cfg = _cfg(start_ramp=1.0)
+    traj = synthetic_trajectory(5.2)
+    bus = open_backend("sim", cfg, q0=np.zeros(6))
+    res, d, _ = _run(tmp_path, cfg, duration=2.0, bus=bus, traj=traj)
+    lat = res.timing["lateness_us"]
+    print(f"\nsim backend, 2 s at 1 kHz, PD: lateness p50 {lat['p50']:.1f} us, p99 {lat['p99']:.1f} us, "
+          f"p99.9 {lat['p999']:.1f} us, max {lat['max']:.1f} us; compute p50 {res.timing['compute_us']['p50']:.1f} us; "
+          f"overruns {res.timing['overruns']}; skipped {res.timing['skipped_ticks']}")
+    assert res.safety == "ok", res.timing["events"]
+    assert len(d) == res.cycles > 1500
+    g = d[d.phase == "gait"]
+    err = np.abs(g[columns("q")].to_numpy() - g[columns("qd")].to_numpy()).max(axis=0)
+    print("largest tracking error per joint [deg]:", dict(zip(JOINTS, np.degrees(err).round(2))))
