@@ -7,6 +7,7 @@ import importlib
 
 MODULES: list[str] = []  # e.g. "exowalk.bench.planning"; each area adds its own line
 MODULES.append("exowalk.bench.control")
+MODULES.append("exowalk.bench.sim")
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:
