@@ -15,7 +15,7 @@ from exowalk.control.arc import ARCController
 from exowalk.control.pd import PDController
 from exowalk.control.registry import make_controller, names
 from exowalk.errors import ExowalkError
-from exowalk.planning import JointTrajectory, Reference
+from exowalk.planning.trajectory import JointTrajectory, Reference
 
 N = 6
 DT = 0.001

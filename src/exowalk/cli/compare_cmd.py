@@ -1,0 +1,93 @@
+"""``exowalk compare``: every controller on the same plant, disturbances, seed and reference.
+
+Writes into ``--out DIR``: ``comparison.csv`` (``joint, controller, mae_deg, rmse_deg``),
+``comparison.png`` (the paper's Fig. 16), ``comparison_cycles.csv`` / ``.png`` (RMSE per gait
+cycle: does the learning converge?), and each controller's ``<name>/log.csv`` +
+``metrics.json`` (ARC runs also their Figs. 11-14).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli import app
+from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
+from exowalk.errors import ExowalkError
+
+DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf")
+
+
+def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration: float | None = None,
+                   seed: int | None = None, figures: bool = True, echo=print) -> dict:
+    """Simulate each controller, write the comparison files; return ``{name: metrics}``."""
+    import pandas as pd
+
+    from exowalk.control.registry import make_controller, names
+    from exowalk.planning import plan_gait
+    from exowalk.sim.log import write_log
+    from exowalk.sim.loop import simulate
+
+    known = names()
+    for c in controllers:
+        if c not in known:
+            raise ExowalkError("--controllers", f"unknown controller {c!r}; known: {', '.join(known)}")
+    traj = plan_gait(cfg).trajectory
+    rows, cyc, results = [], [], {}
+    for name in controllers:
+        ctrl = make_controller(name, cfg, traj)
+        log = simulate(cfg, ctrl, traj, duration=duration, seed=seed)
+        sub = folder / name
+        write_log(log, sub)
+        m = log.metrics()
+        results[name] = m
+        for j, v in m["joints"].items():
+            rows.append({"joint": j, "controller": name, "mae_deg": v["mae_deg"], "rmse_deg": v["rmse_deg"]})
+            pc = v.get("per_cycle", {})
+            for c, (t0, r) in enumerate(zip(pc.get("t_start", []), pc.get("rmse_deg", []))):
+                cyc.append({"controller": name, "cycle": c, "t_start": t0, "joint": j, "rmse_deg": r})
+        echo(f"{name}: {log.duration:.1f} s in {log.wall_s:.1f} s, "
+             + ", ".join(f"{j} {v['rmse_deg']:.3f}" for j, v in m["joints"].items()) + "  (RMSE, deg)")
+        if figures and name.startswith("arc"):
+            from exowalk.analysis.figures_learning import learning_sections
+
+            learning_sections(sub, name)
+    pd.DataFrame(rows, columns=["joint", "controller", "mae_deg", "rmse_deg"]).to_csv(
+        folder / "comparison.csv", index=False, float_format="%.6g")
+    pd.DataFrame(cyc, columns=["controller", "cycle", "t_start", "joint", "rmse_deg"]).to_csv(
+        folder / "comparison_cycles.csv", index=False, float_format="%.6g")
+    if figures:
+        from exowalk.analysis.figures_compare import comparison_figure, cycles_figure
+
+        comparison_figure(folder / "comparison.csv", folder / "comparison.png")
+        cycles_figure(folder / "comparison_cycles.csv", folder / "comparison_cycles.png")
+    return results
+
+
+@app.command("compare")
+def compare(
+    out: OutOpt,
+    duration: Annotated[
+        Optional[float], typer.Option("--duration", help="Seconds to simulate [default: gait.duration].")
+    ] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d [default: plant.seed].")] = None,
+    controllers: Annotated[
+        Optional[str], typer.Option("--controllers", help="Comma-separated names [default: all].")
+    ] = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")] = True,
+    config: ConfigOpt = None,
+) -> None:
+    """Run PD and every ARC variant on the same plant and compare MAE/RMSE per joint (Fig. 16)."""
+    cfg = get_config(config)
+    if duration is not None and not (duration > 0):
+        raise ExowalkError("--duration", f"must be > 0 s, got {duration}")
+    names_ = DEFAULT_CONTROLLERS if controllers is None else tuple(
+        c.strip() for c in controllers.split(",") if c.strip())
+    if not names_:
+        raise ExowalkError("--controllers", "no controller named")
+    folder = out_dir(out)
+    run_comparison(cfg, folder, names_, duration, seed, figures, echo=typer.echo)
+    typer.echo(f"wrote {folder / 'comparison.csv'}, {folder / 'comparison_cycles.csv'}"
+               + (f", {folder / 'comparison.png'}" if figures else ""))
