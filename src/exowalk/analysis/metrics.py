@@ -63,7 +63,7 @@ def tracking_metrics(
                 "rmse_deg": float(rmse_deg(e[:i_init, i])),
             }
         d["per_cycle"] = {
-            "t_start": [w[2] for w in wins],
+            "t_start": [round(w[2], 9) for w in wins],
             "mae_deg": [float(mae_deg(e[a:b, i])) for a, b, _ in wins],
             "rmse_deg": [float(rmse_deg(e[a:b, i])) for a, b, _ in wins],
         }
