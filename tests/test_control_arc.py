@@ -261,8 +261,8 @@ def test_reset_forgets_everything():
 
 # -- registry, config ---------------------------------------------------------------------------
 def test_variants_registered_and_satisfy_protocol():
-    assert {"pd", "arc", "arc-partial", "arc-noobserver", "rbf"} <= set(names())
-    for name in ("arc", "arc-partial", "arc-noobserver", "rbf"):
+    assert {"pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc"} <= set(names())
+    for name in ("arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc"):
         c = _toy_arc(name)
         assert isinstance(c, Controller) and c.name == name
         assert {"phi", "tau2", "qhat2", "beta_norm", "z", "vf", "input_fault"} <= set(c.signals())

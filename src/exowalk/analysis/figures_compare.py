@@ -24,7 +24,7 @@ from exowalk.joints import JOINTS
 PAPER_CLAIM = {"lhp": "similar", "rhp": "similar", "lkp": "better", "rkp": "better",
                "rhr": "better", "lhr": "better"}
 COLORS = {"pd": "tab:gray", "arc": "tab:red", "arc-partial": "tab:orange",
-          "arc-noobserver": "tab:blue", "rbf": "tab:green"}
+          "arc-noobserver": "tab:blue", "rbf": "tab:green", "arc-rlc": "tab:purple"}
 
 
 def _plt():

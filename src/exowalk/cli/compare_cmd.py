@@ -17,7 +17,7 @@ from exowalk.cli import app
 from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
 from exowalk.errors import ExowalkError
 
-DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf")
+DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc")
 
 
 def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration: float | None = None,

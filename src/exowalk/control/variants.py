@@ -7,7 +7,11 @@ name               repetitive law              observer  RBF
 ``arc-partial``    partially saturated (35)    yes       yes
 ``arc-noobserver`` fully saturated (49)        no        yes
 ``rbf``            none (tau1 of (48) only)    no        yes
+``arc-rlc``        fully saturated (49)        no        no
 =================  ==========================  ========  =====
+
+``arc-rlc`` (tau = -alpha^-1 kappa z - phi_hat^T s) is not one of the paper's designs: it is the
+ablation that isolates the repetitive learning from the RBF network and the observer.
 
 Every variant reads its gains from ``control.arc``; the period T and the start of the
 periodic cycle come from the planned trajectory, the RBF centres are placed on its cycle,
@@ -23,6 +27,7 @@ VARIANTS: dict[str, dict] = {
     "arc-partial": {"law": "partial", "observer": True, "rbf": True},
     "arc-noobserver": {"law": "full", "observer": False, "rbf": True},
     "rbf": {"law": "none", "observer": False, "rbf": True},
+    "arc-rlc": {"law": "full", "observer": False, "rbf": False},
 }
 
 
