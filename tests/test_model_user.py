@@ -48,10 +48,13 @@ def test_user_model_maps_joints(tmp_path, kind):
     assert np.allclose(data["user"].qfrc_bias[pm.dof_index], g_ref, rtol=1e-9)
     pin = pm.pinocchio(cfg)
     assert np.allclose(bias(pin, q, np.zeros(6)), g_ref, rtol=1e-9)
-    if kind == "mjcf":  # the MJCF carries the armature: full M agrees too
-        M = np.zeros((6, 6))
-        mujoco.mj_fullM(pm.mj, data["user"], M)
-        assert np.allclose(M[np.ix_(pm.dof_index, pm.dof_index)], mass_matrix(pin, q), rtol=1e-9)
+    # the MJCF carries the armature, a URDF gets the configured drive's: M agrees in all three
+    M, Mref = np.zeros((6, 6)), np.zeros((6, 6))
+    mujoco.mj_fullM(pm.mj, data["user"], M)
+    mujoco.mj_fullM(ref.mj, data["ref"], Mref)
+    M = M[np.ix_(pm.dof_index, pm.dof_index)]
+    assert np.allclose(M, Mref[np.ix_(ref.dof_index, ref.dof_index)], rtol=1e-9)
+    assert np.allclose(M, mass_matrix(pin, q), rtol=1e-9)
 
 
 def test_unknown_joint_name(tmp_path):

@@ -43,7 +43,7 @@ class PlantModel:
             return pinocchio_model(self.description)
         from exowalk.model.user import load_user_pinocchio
 
-        return load_user_pinocchio(cfg.plant.user_model, cfg.plant.gravity)
+        return load_user_pinocchio(cfg.plant.user_model, cfg.plant.gravity, self.drive.armature)
 
 
 def plant_model(cfg: ExowalkConfig) -> PlantModel:
@@ -64,6 +64,9 @@ def plant_model(cfg: ExowalkConfig) -> PlantModel:
         m.opt.integrator = getattr(mujoco.mjtIntegrator, "mjINT_" + INTEGRATORS[cfg.plant.integrator].upper())
         m.opt.gravity[:] = (0.0, 0.0, -cfg.plant.gravity)
     jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, names[j]) for j in JOINTS]
+    if desc is None and str(cfg.plant.user_model.path).lower().endswith(".urdf"):
+        # URDF cannot carry the reflected rotor inertia: the configured drive supplies it
+        m.dof_armature[[m.jnt_dofadr[i] for i in jid]] = drv.armature
     return PlantModel(
         mj=m,
         qpos_index=np.array([m.jnt_qposadr[i] for i in jid]),

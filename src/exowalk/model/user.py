@@ -2,7 +2,8 @@
 
 ``cfg.plant.user_model = {path = "my_exo.urdf", joints = {lhp = "left_hip_flex", ...}}``.
 The file's masses, inertias, axes and joint damping are used as they are (its axes must follow
-exowalk's signs); the drive's torque limit comes from ``cfg.plant.drive``. Checks, each a
+exowalk's signs); the drive's torque limit comes from ``cfg.plant.drive``, and so does the
+armature (reflected rotor inertia) of a URDF, which has no field for it (an MJCF keeps its own). Checks, each a
 clear :class:`~exowalk.errors.ExowalkError`: the file exists and parses, every mapped joint
 exists and is a hinge, no mass or principal inertia is negative.
 """
@@ -92,15 +93,19 @@ def load_user_mujoco(ucfg: UserModelConfig) -> tuple[mujoco.MjModel, dict[str, s
     return m, dict(ucfg.joints)
 
 
-def load_user_pinocchio(ucfg: UserModelConfig, gravity: float):
-    """The user's model in Pinocchio (URDF or MJCF), as a :class:`PinocchioModel`."""
+def load_user_pinocchio(ucfg: UserModelConfig, gravity: float, armature=None):
+    """The user's model in Pinocchio (URDF or MJCF), as a :class:`PinocchioModel`.
+
+    A URDF cannot carry the drive's reflected rotor inertia: ``armature`` (6,) in exowalk's
+    joint order (the configured drive's) is set on the URDF's joints; an MJCF keeps its own."""
     import pinocchio as pin
 
     from exowalk.model.urdf import PinocchioModel, pinocchio_from_urdf
 
     path = Path(ucfg.path)
     if _kind(path) == "urdf":
-        return pinocchio_from_urdf(path.read_text(), gravity, None, dict(ucfg.joints))
+        arm = {ucfg.joints[j]: a for j, a in zip(JOINTS, armature)} if armature is not None else None
+        return pinocchio_from_urdf(path.read_text(), gravity, arm, dict(ucfg.joints))
     model = pin.buildModelFromMJCF(str(path))
     model.gravity.linear = np.array([0.0, 0.0, -gravity])
     qi = [model.idx_qs[model.getJointId(ucfg.joints[j])] for j in JOINTS]
