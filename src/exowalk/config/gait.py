@@ -59,11 +59,15 @@ class GaitConfig(StrictModel):
     )
     pelvis_height: PositiveFloat | None = Field(
         None,
-        description="hip-joint height above the ground [m]; default: the highest constant height "
-        "at which the most extended leg of the plan is at max_leg_extension",
+        description="a constant hip-joint height above the ground [m]; default: a height that "
+        "follows the legs (the smooth minimum of the heights at which each leg is at "
+        "max_leg_extension, see planning/pelvis.py)",
     )
     max_leg_extension: float = Field(
-        0.995, gt=0.5, lt=1.0,
+        0.998, gt=0.5, lt=1.0,
         description="largest hip-to-ankle distance as a fraction of thigh + shank (sets the "
         "automatic pelvis height)",
+    )
+    pelvis_smoothing: PositiveFloat = Field(
+        0.005, description="eps of the smooth minimum that sets the automatic pelvis height [m]"
     )

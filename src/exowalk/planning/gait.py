@@ -7,9 +7,9 @@
 3. the smoothed DCM reference, the desired DCM ``zeta_d``, the ZMP of eq. 9, the DCM of eq. 7
    and the COM of eq. 6 (:mod:`~exowalk.planning.dcm`, :mod:`~exowalk.planning.smoothing`);
 4. the ankles (eqs. 12-13, :mod:`~exowalk.planning.ankle`);
-5. the pelvis: x, y of the COM, constant height (the highest at which the most extended leg is
-   at ``max_leg_extension`` of thigh + shank, or ``gait.pelvis_height``); the hips
-   ``+-hip_spacing/2`` beside it;
+5. the pelvis: x, y of the COM, a height that keeps both legs within reach
+   (:mod:`~exowalk.planning.pelvis`, or ``gait.pelvis_height``); the hips ``+-hip_spacing/2``
+   beside it;
 6. closed-form IK with exact rates (:mod:`~exowalk.planning.ik`);
 7. the time stretch ``t -> k t``: angles unchanged, velocities ``/ k``, accelerations ``/ k^2``.
 
@@ -30,6 +30,7 @@ from exowalk.planning import ik, lipm
 from exowalk.planning.ankle import SwingShape, ankle_trajectories, swing_shape
 from exowalk.planning.dcm import DCMReference, build_reference, desired_dcm, raw_reference
 from exowalk.planning.footsteps import DOUBLE, Footsteps, plan_footsteps
+from exowalk.planning.pelvis import pelvis_height
 from exowalk.planning.trajectory import JointTrajectory
 
 PLAN_COLUMNS: tuple[str, ...] = (
@@ -118,35 +119,23 @@ def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
     l1, l2 = body.thigh_length, body.shank_length
     a = fs.half_spacing
     x, xd, xdd = ev["x"], ev["xd"], ev["xdd"]
-    # pelvis height
+    # pelvis: x, y of the COM; height from the legs (planning/pelvis.py) or fixed
     if g.pelvis_height is None:
-        reach = g.max_leg_extension * (l1 + l2)
-        zmin = np.inf
-        worst = 0.0
-        for side, key in ((1, "l"), (-1, "r")):
-            A = ank[key]
-            dxh = A[:, 0] - x[:, 0]
-            dyh = A[:, 1] - (x[:, 1] + side * a)
-            rh2 = dxh * dxh + dyh * dyh
-            worst = max(worst, float(np.sqrt(rh2.max())))
-            if worst >= reach:
-                break
-            zmin = min(zmin, float(np.min(A[:, 2] + np.sqrt(reach * reach - rh2))))
-        if worst >= reach:
-            raise ExowalkError(
-                "gait.step.L_S",
-                f"unreachable step: the ankle gets {worst:.3f} m (horizontally) from its hip but "
-                f"the legs reach {reach:.3f} m (max_leg_extension x (thigh + shank))",
-            )
-        z_p = zmin
+        ankles = {key: (ank[key], ank[key + "d"], ank[key + "dd"]) for key in ("l", "r")}
+        zj = pelvis_height((x, xd, xdd), ankles, a, body.ankle_height,
+                           g.max_leg_extension * (l1 + l2), g.pelvis_smoothing)
     else:
-        z_p = float(g.pelvis_height)
-    if z_p <= body.ankle_height + g.step.h_f:
-        raise ExowalkError("gait.pelvis_height", f"the pelvis would be at {z_p:.3f} m, too low")
-
-    pelvis = np.column_stack([x, np.full(n, z_p)])
-    pelvis_d = np.column_stack([xd, np.zeros(n)])
-    pelvis_dd = np.column_stack([xdd, np.zeros(n)])
+        zj = (np.full(n, float(g.pelvis_height)), np.zeros(n), np.zeros(n))
+    z_p = zj[0]
+    if z_p.min() - body.ankle_height < 0.6 * (l1 + l2):
+        raise ExowalkError(
+            "gait.step.L_S" if g.pelvis_height is None else "gait.pelvis_height",
+            f"the pelvis would drop to {z_p.min():.3f} m: the legs would crouch below 60 % "
+            "of their length",
+        )
+    pelvis = np.column_stack([x, zj[0]])
+    pelvis_d = np.column_stack([xd, zj[1]])
+    pelvis_dd = np.column_stack([xdd, zj[2]])
     field_name = "gait.step.L_S" if g.pelvis_height is None else "gait.pelvis_height"
     angles: dict[str, tuple] = {}
     hips = {}
@@ -254,7 +243,8 @@ def _meta(cfg, fs: Footsteps, w, b, k, z_p, period, periodic_start, t_end, q) ->
             "hip_width": body.hip_width,
             "foot_length": body.foot_length,
             "foot_width": body.foot_width,
-            "pelvis_height": z_p,
+            "pelvis_height": float(z_p.max()),
+            "pelvis_height_min": float(z_p.min()),
         },
         "joint_ranges": ranges,
         "walking_speed_mps": float(g.step.L_S / (2.0 * g.step.T_S) / k),
