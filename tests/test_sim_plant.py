@@ -3,6 +3,9 @@
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from exowalk.config import config_from_dict
 from exowalk.errors import ExowalkError
@@ -141,3 +144,25 @@ def test_disturbance_pushes_the_plant_as_in_eq14():
         plant.apply(gravity(pin, plant.q_true) + plant.disturbance())
         plant.advance()
     assert np.abs(plant.q_true - q0).max() < 1e-5
+
+_PLANT = None
+
+
+def _shared_plant():
+    global _PLANT
+    if _PLANT is None:
+        cfg = config_from_dict({"plant": {"drive": {"torque_limit": [5.0, 60.0, 0.5, 20.0, 1e-3, 100.0]}}})
+        _PLANT = MujocoPlant(cfg, horizon=1.0)
+        _PLANT.reset(np.zeros(6))
+    return _PLANT
+
+
+@given(arrays(np.float64, 6, elements=st.floats(-1e6, 1e6)))
+@settings(max_examples=200, deadline=None)
+def test_apply_is_clip_and_counts_clipped_joints(tau):
+    plant = _shared_plant()
+    before = plant.saturated_ticks.copy()
+    out = plant.apply(tau)
+    lim = plant.torque_limit
+    assert np.array_equal(out, np.clip(tau, -lim, lim))
+    assert np.array_equal(plant.saturated_ticks - before, (np.abs(tau) > lim).astype(int))
