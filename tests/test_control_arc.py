@@ -302,3 +302,25 @@ def test_period_not_whole_number_of_ticks_is_handled():
         ARCController(ARCConfig(), dt=DT, period=0.0015, centres=np.zeros((2, 3 * N)))
     with pytest.raises(ExowalkError):
         ARCController(ARCConfig(), dt=DT, period=1.0, centres=np.zeros((2, 5)))
+
+
+def test_observer_in_the_loop_integrates_feedback_and_h():
+    """Substituting (56) into (54): without torque saturation the beta_hat^T w and phi_hat^T s
+    terms cancel and dR_hat/dt = K_d M_d^-1 (alpha^-1 kappa z + h) — the identity behind the
+    observer's integral action (docs/interpretation.md)."""
+    rng = np.random.default_rng(5)
+    cfg = ARCConfig()
+    c = ARCController(cfg, dt=DT, period=0.02, centres=_centres(rng))
+    L, ak = np.array(cfg.Lambda), np.array(cfg.kappa) / np.array(cfg.alpha)
+    kd = np.array(cfg.K_d)
+    for t, q, dq, r in _random_inputs(rng, 120):
+        before = c.observer_state.copy()
+        c.step(t, q, dq, r)
+        if t == 0.0:
+            continue
+        md = NumpyARC.Md(q)
+        eps = 1e-7
+        mdd = (NumpyARC.Md(q + eps * dq) - NumpyARC.Md(q - eps * dq)) / (2 * eps)
+        z = L * (q - r.q) + (dq - r.dq)
+        h = md * (-r.ddq + L * (dq - r.dq)) + 0.5 * mdd * z
+        assert np.allclose(c.observer_state - before, DT * kd / md * (ak * z + h), rtol=1e-7, atol=1e-12)
