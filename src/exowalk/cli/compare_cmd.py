@@ -70,11 +70,11 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
 def compare(
     out: OutOpt,
     duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Seconds to simulate [default: gait.duration].")
+        Optional[float], typer.Option("--duration", help="Seconds to simulate (default: gait.duration).")
     ] = None,
-    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d [default: plant.seed].")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d (default: plant.seed).")] = None,
     controllers: Annotated[
-        Optional[str], typer.Option("--controllers", help="Comma-separated names [default: all].")
+        Optional[str], typer.Option("--controllers", help="Comma-separated names (default: all).")
     ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")] = True,
     config: ConfigOpt = None,
