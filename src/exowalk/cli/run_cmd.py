@@ -45,6 +45,12 @@ def run(
     if duration is not None and not (duration > 0 and duration < float("inf")):
         raise ExowalkError("--duration", f"must be a positive number of seconds, got {duration}")
     cfg = get_config(config)
+    if abs(cfg.hardware.period * cfg.control.rate_hz - 1.0) > 1e-9:
+        raise ExowalkError(
+            "hardware.period",
+            f"{cfg.hardware.period:g} s must equal 1/control.rate_hz = {1.0 / cfg.control.rate_hz:g} s "
+            "(the controller is tuned for its rate)",
+        )
     if realtime is not None:
         cfg.hardware.realtime = realtime
     folder = out_dir(out)

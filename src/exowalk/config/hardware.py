@@ -41,7 +41,9 @@ class DriveConfig(StrictModel):
     gear_ratio: PositiveFloat = Field(160.0, description="motor turns per joint turn (harmonic drive)")
     counts_per_rev: PositiveInt = Field(2000, description="encoder counts per motor turn (quadrature)")
     rated_torque: PositiveFloat = Field(0.177, description="motor rated torque 0x6076 [N m]")
-    efficiency: float = Field(1.0, gt=0.0, le=1.0, description="gear efficiency used in the torque scaling")
+    efficiency: float = Field(
+        0.8, gt=0.0, le=1.0, description="gear efficiency used in the torque scaling (as plant.drive.efficiency)"
+    )
     velocity_unit: PositiveFloat = Field(
         1.0, description="counts/s per unit of 0x606C velocity actual value (Copley: 0.1)"
     )

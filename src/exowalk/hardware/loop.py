@@ -93,7 +93,7 @@ class Realtime:
         self._locked = False
 
     def apply(self, helpers: list[int] | None = None) -> dict[str, str]:
-        """Set up the calling thread; move the ``helpers`` threads (native ids) off its CPU."""
+        """Set up the calling thread; move the other threads (``helpers``: native ids, default all) off its CPU."""
         if not self.enable:
             self.report = {k: "off (hardware.realtime = false)" for k in
                            ("cpu_affinity", "sched_fifo", "mlockall", "timer_slack")}
@@ -107,7 +107,13 @@ class Realtime:
             self.report["cpu_affinity"] = f"cpu {cpu} (of {allowed})"
             others = set(allowed) - {cpu}
             if others:
-                for tid in helpers or []:
+                if helpers is None:  # every other thread of the process (log writer, bus threads ...)
+                    me = threading.get_native_id()
+                    try:
+                        helpers = [int(t) for t in os.listdir("/proc/self/task") if int(t) != me]
+                    except OSError:
+                        helpers = []
+                for tid in helpers:
                     try:
                         os.sched_setaffinity(tid, others)
                     except OSError:
@@ -297,7 +303,7 @@ class RealtimeLoop:
         gc.freeze()  # no collector pauses inside the loop: everything alive now is left alone
         gc.disable()
         rt = Realtime(cfg.realtime, cfg.cpu, cfg.priority)
-        rt_report = rt.apply([log._thread.native_id])
+        rt_report = rt.apply()
         phase = RAMP if ramp_T > 0 else GAIT
         fade_start = 0.0
         hold_next = False

@@ -1,0 +1,290 @@
+"""CiA-402 drives over CANopen (python-can + canopen): SDO set-up, PDO mapping, SYNC.
+
+Set-up (``open``), per drive, by expedited SDO in NMT pre-operational:
+
+- check the device type 0x1000 (profile 402), the motor rated torque 0x6076 against
+  ``hardware.drive.rated_torque``;
+- 0x1006 communication cycle period = the loop period, 0x1017 heartbeat = ``heartbeat_ms``;
+- RPDO1 (0x200+id, synchronous): controlword 0x6040, target torque 0x6071, modes of operation
+  0x6060 (5 bytes);
+- TPDO1 (0x180+id, every SYNC): statusword 0x6041, position actual 0x6064, torque actual
+  0x6077 (8 bytes); TPDO2 (0x280+id, every SYNC): velocity actual 0x606C, digital inputs 0x60FD
+  (8 bytes). Each mapping is written the CiA-301 way: disable the PDO (COB-ID bit 31), clear
+  the count, write the entries, set the count, enable;
+- modes of operation 0x6060 = 10 (cyclic synchronous torque), target torque 0;
+
+then NMT start. Each cycle ``write`` sends every drive's RPDO1 and then one SYNC; the drives
+apply the RPDOs at the SYNC and answer with their TPDOs, which the canopen notifier thread
+stores; the next ``read`` takes them (one cycle of transport delay, as on the real bus).
+A sample is *fresh* when its TPDO1 arrived since the previous read; a drive is *alive* while
+its heartbeat is younger than ``heartbeat_timeout_ms``; EMCY frames give the error code.
+
+Bus load: one cycle is 6 RPDOs (5 data bytes), 1 SYNC and 12 TPDOs (8 bytes), about 2100
+bits with worst-case stuffing, i.e. 2.1 ms at 1 Mbit/s: **a single 1 Mbit/s CAN bus cannot
+carry six drives at 1 kHz** (see :func:`bus_load`). On real CAN, use a 2.5-4 ms period, drop
+TPDO2, or split the joints over two buses; the paper's EtherCAT does not have this limit.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+
+import numpy as np
+
+from exowalk.config.hardware import HardwareConfig
+from exowalk.errors import ExowalkError
+from exowalk.hardware import cia402 as c4
+from exowalk.hardware.bus import JointState
+from exowalk.joints import JOINTS, N_JOINTS
+
+RPDO1_MAP = [(c4.CONTROLWORD, 0, 16), (c4.TARGET_TORQUE, 0, 16), (c4.MODES_OF_OPERATION, 0, 8)]
+TPDO1_MAP = [(c4.STATUSWORD, 0, 16), (c4.POSITION_ACTUAL, 0, 32), (c4.TORQUE_ACTUAL, 0, 16)]
+TPDO2_MAP = [(c4.VELOCITY_ACTUAL, 0, 32), (c4.DIGITAL_INPUTS, 0, 32)]
+_RPDO1 = struct.Struct("<Hhb")
+_TPDO1 = struct.Struct("<Hih")
+_TPDO2 = struct.Struct("<iI")
+
+
+def frame_bits(data_bytes: int) -> int:
+    """Worst-case bits of a standard CAN frame with ``data_bytes`` data bytes (with stuffing)."""
+    core = 34 + 8 * data_bytes  # bits subject to stuffing
+    return core + (core - 1) // 4 + 13
+
+
+def bus_load(period: float, n_drives: int = N_JOINTS, bitrate: int = 1_000_000, tpdo2: bool = True) -> float:
+    """Fraction of the CAN bus one cycle takes: >1 means the period cannot be met."""
+    bits = n_drives * frame_bits(5) + frame_bits(0) + n_drives * frame_bits(8) * (2 if tpdo2 else 1)
+    return bits / bitrate / period
+
+
+class CanopenBus:
+    name = "canopen"
+
+    def __init__(self, hw: HardwareConfig, q0: np.ndarray | None = None, sim_kw: dict | None = None):
+        import canopen  # noqa: F401  (fail early with a clear message if absent)
+
+        self.hw = hw
+        self.cc = hw.canopen
+        self.period = hw.period
+        self.ids = list(self.cc.node_ids)
+        self.scaling = c4.Scaling.from_config(hw.drive)
+        self.q0 = np.zeros(N_JOINTS) if q0 is None else np.asarray(q0, dtype=np.float64)
+        self.sim_kw = sim_kw or {}
+        self.sim = None
+        self.network = None
+        self.nodes = []
+        n = N_JOINTS
+        self._sw = np.zeros(n, dtype=np.int64)
+        self._pos = np.zeros(n, dtype=np.int64)
+        self._vel = np.zeros(n, dtype=np.int64)
+        self._trq = np.zeros(n, dtype=np.int64)
+        self._di = np.zeros(n, dtype=np.int64)
+        self._seq = np.zeros(n, dtype=np.int64)
+        self._seen = np.zeros(n, dtype=np.int64)
+        self._hb = np.zeros(n)
+        self._emcy = np.zeros(n, dtype=np.int64)
+        self._cw = np.full(n, c4.CW_DISABLE_VOLTAGE, dtype=np.int64)
+        self._permille = np.zeros(n, dtype=np.int64)
+        self._rpdo_cob = [0x200 + i for i in self.ids]
+        self._state_cw = c4.CW_ENABLE_OPERATION
+        self.load = bus_load(self.period, len(self.ids), self.cc.bitrate)
+        if self.load > 1.0:
+            need = bus_load(1.0, len(self.ids), self.cc.bitrate)
+            raise ExowalkError(
+                "hardware.period",
+                f"{self.period * 1e3:g} ms is too short for {len(self.ids)} CANopen drives at "
+                f"{self.cc.bitrate / 1e6:g} Mbit/s: one cycle's frames take {need * 1e3:.2f} ms "
+                f"(bus load {self.load:.0%}); use >= {need * 1e3 / 0.7:.1f} ms (70% load) "
+                f"and the same control.rate_hz, or EtherCAT",
+            )
+        self._msg_cache = None
+
+    # -- set-up -------------------------------------------------------------------------------
+    def _sdo_write(self, node, index: int, sub: int, fmt: str, value: int) -> None:
+        try:
+            node.sdo.download(index, sub, struct.pack("<" + fmt, value))
+        except Exception as err:  # canopen raises SdoAbortedError / SdoCommunicationError
+            raise ExowalkError(f"hardware.canopen node {node.id}",
+                               f"SDO write 0x{index:04X}:{sub} failed: {err}") from None
+
+    def _sdo_read(self, node, index: int, sub: int, fmt: str) -> int:
+        try:
+            raw = node.sdo.upload(index, sub)
+        except Exception as err:
+            raise ExowalkError(f"hardware.canopen node {node.id}",
+                               f"SDO read 0x{index:04X}:{sub} failed: {err}") from None
+        return struct.unpack("<" + fmt, raw[: struct.calcsize(fmt)].ljust(struct.calcsize(fmt), b"\0"))[0]
+
+    def _map_pdo(self, node, comm: int, mapidx: int, cob: int, entries) -> None:
+        self._sdo_write(node, comm, 1, "I", 0x80000000 | cob)  # disable
+        self._sdo_write(node, mapidx, 0, "B", 0)
+        for s, (idx, sub, bits) in enumerate(entries, start=1):
+            self._sdo_write(node, mapidx, s, "I", (idx << 16) | (sub << 8) | bits)
+        self._sdo_write(node, mapidx, 0, "B", len(entries))
+        self._sdo_write(node, comm, 2, "B", 1)  # synchronous, every SYNC
+        self._sdo_write(node, comm, 1, "I", cob)  # enable
+
+    def open(self) -> None:
+        import canopen
+
+        if self.cc.interface == "virtual" and self.cc.simulate_drives:
+            from exowalk.hardware.sim_drive import SimDriveNetwork
+
+            d = self.hw.drive
+            kw = dict(gear_ratio=d.gear_ratio, counts_per_rev=d.counts_per_rev, rated_torque=d.rated_torque,
+                      efficiency=d.efficiency, velocity_unit=d.velocity_unit, q0=self.q0)
+            kw.update(self.sim_kw)
+            self.sim = SimDriveNetwork(self.cc.channel, self.ids, **kw).start()
+        try:
+            self.network = canopen.Network()
+            self.network.NOTIFIER_CYCLE = 0.05  # its reader wakes this often: disconnect takes no longer
+            kwargs = dict(interface=self.cc.interface, channel=self.cc.channel)
+            if self.cc.interface != "virtual":
+                kwargs["bitrate"] = self.cc.bitrate
+            self.network.connect(**kwargs)
+        except Exception as err:
+            self.close()
+            raise ExowalkError("hardware.canopen", f"cannot open {self.cc.interface}:{self.cc.channel}: {err}") from None
+        try:
+            self._setup(canopen)
+        except BaseException:
+            self.close()
+            raise
+
+    def _setup(self, canopen) -> None:
+        net = self.network
+        net.nmt.state = "PRE-OPERATIONAL"  # broadcast
+        self._index = {nid: j for j, nid in enumerate(self.ids)}
+        for j, nid in enumerate(self.ids):
+            node = canopen.RemoteNode(nid, canopen.ObjectDictionary())
+            net.add_node(node)
+            self.nodes.append(node)
+            dev = self._sdo_read(node, 0x1000, 0, "I")
+            if dev & 0xFFFF != 402:
+                raise ExowalkError(f"hardware.canopen node {nid}", f"is not a CiA-402 drive (device type 0x{dev:08X})")
+            rated = self._sdo_read(node, c4.RATED_TORQUE, 0, "I") * 1e-3
+            if abs(rated - self.hw.drive.rated_torque) > 1e-3 * max(rated, 1e-9) + 5e-4:
+                raise ExowalkError("hardware.drive.rated_torque",
+                                   f"{self.hw.drive.rated_torque:g} N m but node {nid} reports {rated:g} N m (0x6076)")
+            self._sdo_write(node, 0x1006, 0, "I", int(round(self.period * 1e6)))
+            self._sdo_write(node, 0x1017, 0, "H", self.cc.heartbeat_ms)
+            self._map_pdo(node, 0x1400, 0x1600, 0x200 + nid, RPDO1_MAP)
+            self._map_pdo(node, 0x1800, 0x1A00, 0x180 + nid, TPDO1_MAP)
+            self._map_pdo(node, 0x1801, 0x1A01, 0x280 + nid, TPDO2_MAP)
+            self._sdo_write(node, c4.TARGET_TORQUE, 0, "h", 0)
+            self._sdo_write(node, c4.MODES_OF_OPERATION, 0, "b", c4.MODE_CST)
+            self._sw[j] = self._sdo_read(node, c4.STATUSWORD, 0, "H")
+            self._pos[j] = self._sdo_read(node, c4.POSITION_ACTUAL, 0, "i")
+            self._hb[j] = time.monotonic()
+            net.subscribe(0x180 + nid, self._on_tpdo1)
+            net.subscribe(0x280 + nid, self._on_tpdo2)
+            net.subscribe(0x080 + nid, self._on_emcy)
+            net.subscribe(0x700 + nid, self._on_heartbeat)
+        net.nmt.state = "OPERATIONAL"
+        import can
+
+        self._msgs = [can.Message(arbitration_id=0x200 + nid, data=bytes(5), is_extended_id=False) for nid in self.ids]
+        self._sync = can.Message(arbitration_id=0x080, data=b"", is_extended_id=False)
+        self._bus = net.bus
+
+    # -- callbacks (notifier thread) ----------------------------------------------------------
+    def _on_tpdo1(self, cob, data, ts) -> None:
+        j = self._index[cob & 0x7F]
+        sw, pos, trq = _TPDO1.unpack_from(data)
+        self._sw[j], self._pos[j], self._trq[j] = sw, pos, trq
+        self._seq[j] += 1
+
+    def _on_tpdo2(self, cob, data, ts) -> None:
+        j = self._index[cob & 0x7F]
+        self._vel[j], self._di[j] = _TPDO2.unpack_from(data)
+
+    def _on_emcy(self, cob, data, ts) -> None:
+        if len(data) >= 2:
+            self._emcy[self._index[cob & 0x7F]] = data[0] | (data[1] << 8)
+
+    def _on_heartbeat(self, cob, data, ts) -> None:
+        self._hb[self._index[cob & 0x7F]] = time.monotonic()
+
+    # -- JointBus -------------------------------------------------------------------------------
+    def states(self) -> list[c4.State]:
+        return [c4.decode_statusword(int(s)) for s in self._sw]
+
+    def _cycle(self) -> None:
+        for j, m in enumerate(self._msgs):
+            m.data[:] = _RPDO1.pack(int(self._cw[j]), int(self._permille[j]), c4.MODE_CST)
+            self._bus.send(m)
+        self._bus.send(self._sync)
+
+    def drive_to(self, target: c4.State, timeout: float = 2.0) -> None:
+        """Walk every drive's state machine to ``target`` with RPDO + SYNC cycles."""
+        self._permille[:] = 0
+        t_end = time.monotonic() + timeout
+        while True:
+            st = self.states()
+            if all(s == target for s in st):
+                return
+            if time.monotonic() > t_end:
+                names = ", ".join(f"{JOINTS[j]}: {s.name.lower()}" for j, s in enumerate(st) if s != target)
+                raise ExowalkError("hardware.canopen", f"drives did not reach {target.name.lower()} in {timeout:g} s ({names})")
+            for j, s in enumerate(st):
+                self._cw[j] = c4.next_controlword(s, target, int(self._cw[j]))
+            self._cycle()
+            time.sleep(max(self.period, 0.002))
+
+    def enable(self, timeout: float = 2.0) -> None:
+        self.drive_to(c4.State.OPERATION_ENABLED, timeout)
+        self._state_cw = c4.CW_ENABLE_OPERATION
+        self._cw[:] = c4.CW_ENABLE_OPERATION
+        self._seen[:] = self._seq
+
+    def read(self, out: JointState) -> JointState:
+        self.scaling.position(self._pos, out=out.q)
+        self.scaling.velocity(self._vel, out=out.dq)
+        self.scaling.torque(self._trq, out=out.tau)
+        np.not_equal(self._seq, self._seen, out=out.fresh)
+        self._seen[:] = self._seq
+        now = time.monotonic()
+        np.less(now - self._hb, self.cc.heartbeat_timeout_ms * 1e-3, out=out.alive)
+        sw = self._sw
+        np.equal(sw & 0x4F, 0x08, out=out.fault)  # Fault
+        out.fault |= (sw & 0x4F) == 0x0F  # or Fault reaction active
+        out.fault |= self._emcy != 0  # or an EMCY not yet reset (it comes without waiting for a SYNC)
+        np.equal(sw & 0x6F, 0x27, out=out.enabled)
+        out.error_code[:] = np.where(out.fault, self._emcy, 0)
+        out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
+        return out
+
+    def write(self, tau: np.ndarray) -> None:
+        self.scaling.permille(tau, out=self._permille)
+        self._cw[:] = self._state_cw
+        self._cycle()
+
+    def quick_stop(self) -> None:
+        self._state_cw = c4.CW_QUICK_STOP
+        self._permille[:] = 0
+
+    def disable(self) -> None:
+        if self.network is None or not self.nodes:
+            return
+        self._state_cw = c4.CW_DISABLE_VOLTAGE
+        self._cw[:] = c4.CW_DISABLE_VOLTAGE
+        self._permille[:] = 0
+        for _ in range(3):
+            self._cycle()
+            time.sleep(max(self.period, 0.002))
+
+    def close(self) -> None:
+        if self.network is not None:
+            try:
+                if self.nodes:
+                    self.disable()
+                    self.network.nmt.state = "PRE-OPERATIONAL"
+            except Exception:
+                pass
+            self.network.disconnect()
+            self.network = None
+        if self.sim is not None:
+            self.sim.stop()
+            self.sim = None
