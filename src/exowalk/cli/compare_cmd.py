@@ -21,8 +21,14 @@ DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc
 
 
 def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration: float | None = None,
-                   seed: int | None = None, figures: bool = True, echo=print) -> dict:
-    """Simulate each controller, write the comparison files; return ``{name: metrics}``."""
+                   seed: int | None = None, figures: bool = True, echo=print, logs: str = "all") -> dict:
+    """Simulate each controller, write the comparison files; return ``{name: metrics}``.
+
+    ``logs``: which runs keep their ``<name>/log.csv`` + ``metrics.json`` (and, for ARC, Figs.
+    11-14): ``"all"``, ``"main"`` (pd and arc only; writing 50 s logs dominates the run time)
+    or ``"none"``."""
+    if logs not in ("all", "main", "none"):
+        raise ExowalkError("--logs", f"must be all, main or none, got {logs!r}")
     import pandas as pd
 
     from exowalk.control.registry import make_controller, names
@@ -40,7 +46,9 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
         ctrl = make_controller(name, cfg, traj)
         log = simulate(cfg, ctrl, traj, duration=duration, seed=seed)
         sub = folder / name
-        write_log(log, sub)
+        keep = logs == "all" or (logs == "main" and name in ("pd", "arc"))
+        if keep:
+            write_log(log, sub)
         m = log.metrics()
         results[name] = m
         for j, v in m["joints"].items():
@@ -50,7 +58,7 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
                 cyc.append({"controller": name, "cycle": c, "t_start": t0, "joint": j, "rmse_deg": r})
         echo(f"{name}: {log.duration:.1f} s in {log.wall_s:.1f} s, "
              + ", ".join(f"{j} {v['rmse_deg']:.3f}" for j, v in m["joints"].items()) + "  (RMSE, deg)")
-        if figures and name.startswith("arc"):
+        if figures and keep and name.startswith("arc"):
             from exowalk.analysis.figures_learning import learning_sections
 
             learning_sections(sub, name)
@@ -77,6 +85,7 @@ def compare(
         Optional[str], typer.Option("--controllers", help="Comma-separated names (default: all).")
     ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")] = True,
+    logs: Annotated[str, typer.Option("--logs", help="Keep each run's log.csv: all, main (pd, arc) or none.")] = "all",
     config: ConfigOpt = None,
 ) -> None:
     """Run PD and every ARC variant on the same plant and compare MAE/RMSE per joint (Fig. 16)."""
@@ -88,6 +97,6 @@ def compare(
     if not names_:
         raise ExowalkError("--controllers", "no controller named")
     folder = out_dir(out)
-    run_comparison(cfg, folder, names_, duration, seed, figures, echo=typer.echo)
+    run_comparison(cfg, folder, names_, duration, seed, figures, echo=typer.echo, logs=logs)
     typer.echo(f"wrote {folder / 'comparison.csv'}, {folder / 'comparison_cycles.csv'}"
                + (f", {folder / 'comparison.png'}" if figures else ""))
