@@ -71,6 +71,8 @@ def learning_sections(out_dir: str | Path, label: str | None = None,
         return []
     t = df["t"].to_numpy()
     figs: list[Figure] = []
+    partial = "partial" in name
+    law = "partially saturated (eq. 35)" if partial else "fully saturated (eq. 49)"
 
     def add(fname: str, caption: str) -> None:
         figs.append(Figure(os.path.relpath(out / fname, rel), caption))
@@ -81,11 +83,11 @@ def learning_sections(out_dir: str | Path, label: str | None = None,
             break
         fname = f"fig{num}_{name}.png"
         series = {_panel_label(k, j, "tau2"): df[f"tau2_{j}"].to_numpy() for k, j in enumerate(leg)}
-        _three_panel(t, series, "tau2 [N m]", f"Fig. {num} ({name}): fully saturated learning input, {side} leg",
+        _three_panel(t, series, "tau2 [N m]", f"Fig. {num} ({name}): {law.split(' (')[0]} learning input, {side} leg",
                      out / fname)
         add(fname, f"Fig. {num} ({name}): the repetitive learning input tau2 = -phi_hat s(x) (eq. 34) of the "
-                   f"{side} leg's {', '.join(JOINT_LONG_NAMES[j] for j in leg)}; |tau2| < 1 N m because "
-                   "|phi_hat| <= 1 and |s| < 1.")
+                   f"{side} leg's {', '.join(JOINT_LONG_NAMES[j] for j in leg)}, {law} law"
+                   + ("." if partial else "; |tau2| < 1 N m because |phi_hat| <= 1 and |s| < 1."))
     for num, leg, side in ((13, LEFT, "left"), (14, RIGHT, "right")):
         fname = f"fig{num}_{name}.png"
         series = {_panel_label(k, j, f"phi_hat_{PAPER_INDEX[j]}"): df[f"phi_{j}"].to_numpy()
@@ -93,8 +95,9 @@ def learning_sections(out_dir: str | Path, label: str | None = None,
         _three_panel(t, series, "phi_hat", f"Fig. {num} ({name}): saturated learning laws, {side} leg",
                      out / fname, bounds=(-1.0, 1.0))
         idx = ", ".join(f"phi_hat_{PAPER_INDEX[j]} ({j})" for j in leg)
-        add(fname, f"Fig. {num} ({name}): the fully saturated learning laws (eq. 49) {idx}; dashed: the "
-                   "bounds phi_bar_e = [-1, 1]. Before the periodic cycle starts phi_hat = 0; from then on "
+        add(fname, f"Fig. {num} ({name}): the {law} learning laws {idx}; dashed: the "
+                   "bounds phi_bar = [-1, 1]" + (", which the unsaturated term of (35) may exceed" if partial else "")
+                   + ". Before the periodic cycle starts phi_hat = 0; from then on "
                    "each value is built from the one of one period before.")
     extra = {}
     for col, sym in (("qhat2", "Q2_hat [N m]"), ("beta_norm", "||beta_hat_i||")):
@@ -125,6 +128,6 @@ def learning_sections(out_dir: str | Path, label: str | None = None,
         peak = {j: float(np.max(np.abs(df[f'tau2_{j}'].to_numpy()[last]))) for j in JOINTS}
         sat = {j: float(np.mean(np.abs(df[f'phi_{j}'].to_numpy()[last]) >= 1.0 - 1e-12)) for j in JOINTS}
         text.append("Over the last 10 s: peak |tau2| " + ", ".join(f"{j} {peak[j]:.3g} N m" for j in JOINTS)
-                    + "; share of ticks with phi_hat at a bound " + ", ".join(f"{j} {100 * sat[j]:.0f} %" for j in JOINTS)
+                    + "; share of ticks with |phi_hat| >= 1 " + ", ".join(f"{j} {100 * sat[j]:.0f} %" for j in JOINTS)
                     + ".")
     return [Section(title=f"Repetitive learning, {name} (Figs. 11-14)", text=text, figures=figs)]
