@@ -257,7 +257,10 @@ class CanopenBus:
         return out
 
     def write(self, tau: np.ndarray) -> None:
-        self.scaling.permille(tau, out=self._permille)
+        if self._state_cw == c4.CW_ENABLE_OPERATION:
+            self.scaling.permille(tau, out=self._permille)
+        else:  # quick stop or disabled: no torque demand
+            self._permille[:] = 0
         self._cw[:] = self._state_cw
         self._cycle()
 
