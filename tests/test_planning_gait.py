@@ -20,6 +20,12 @@ def plan():
     return plan_gait(ExowalkConfig())
 
 
+@pytest.fixture(scope="module")
+def direct():
+    """Every sample evaluated from the pieces (no repetition of the first cycle)."""
+    return plan_gait(ExowalkConfig(), tile=False)
+
+
 def _near_events(plan, t, ticks=2):
     """Samples within ``ticks`` of a lift-off or touch-down, where ddq jumps (the clamped
     cubic swing starts and ends with a non-zero ankle acceleration), or of a spline knot,
@@ -48,7 +54,9 @@ def test_period_and_start(plan):
     assert plan.trajectory.duration == pytest.approx(cfg.gait.duration)
 
 
-def test_repeated_cycle_periodic_to_machine_precision(plan):
+def test_repeated_cycle_periodic_to_machine_precision(direct):
+    """Evaluated sample by sample through a walk planned 40 steps ahead, the cycle repeats."""
+    plan = direct
     tr = plan.trajectory
     n, s = int(round(tr.period / tr.dt)), int(round(tr.periodic_start / tr.dt))
     for a, tol in ((tr.q, 1e-10), (tr.dq, 1e-9)):
@@ -58,6 +66,16 @@ def test_repeated_cycle_periodic_to_machine_precision(plan):
     # ... and not before it: the initial step is not part of the cycle
     m = n // 2
     assert np.abs(tr.q[s - m + n: s + n] - tr.q[s - m: s]).max() > 1e-3
+
+
+def test_tiled_plan_equals_direct_evaluation(plan, direct):
+    a, b = plan.trajectory, direct.trajectory
+    ok = ~_near_events(plan, a.t, 1)
+    assert np.abs(a.q - b.q).max() < 1e-10 and np.abs(a.dq - b.dq).max() < 1e-9
+    assert np.abs(a.ddq - b.ddq)[ok].max() < 1e-8
+    for c in plan.signals:
+        d = np.abs(plan.signals[c] - direct.signals[c])
+        assert (d[ok] if c == "support" else d).max() < 1e-9, c
 
 
 def test_rates_consistent_with_angles(plan):

@@ -62,6 +62,7 @@ class DCMReference:
     x0: np.ndarray
     periodic_piece: int  # first piece of the repeated cycle (a window)
     pieces_per_cycle: int
+    zeta_B0: np.ndarray  # middle value of the weight-shift polynomial (tuned, see above)
 
     def locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         j = np.searchsorted(self.t0, t, side="right") - 1
@@ -69,8 +70,48 @@ class DCMReference:
         return j, t - self.t0[j]
 
     def evaluate(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """DCM and COM with derivatives at gait times ``t`` (N,): arrays (N, 2)."""
+        """DCM and COM with derivatives at gait times ``t`` (N,): arrays (N, 2).
+
+        Sorted ``t`` (the usual case) is evaluated piece by piece on slices; other ``t`` per
+        sample with gathered coefficients.
+        """
         t = np.asarray(t, dtype=np.float64)
+        if t.ndim == 1 and t.size > 1 and np.all(t[1:] >= t[:-1]):
+            return self._evaluate_sorted(t)
+        return self._evaluate_gather(t)
+
+    def _evaluate_sorted(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        w = self.w
+        n = len(t)
+        out = {k: np.empty((n, 2)) for k in ("zeta", "zetad", "zetadd", "x")}
+        piece = np.empty(n, dtype=np.int64)
+        cuts = np.searchsorted(t, self.t0[1:], side="right")
+        lo = np.concatenate([[0], cuts])
+        hi = np.concatenate([cuts, [n]])
+        for j in np.nonzero(hi > lo)[0]:
+            sl = slice(lo[j], hi[j])
+            s = (t[sl] - self.t0[j])[:, None]
+            piece[sl] = j
+            ep = np.exp(w * s)
+            c, a = self.c[j], self.a[j]
+            if self.kind[j] == 1:  # eq. 8: constant ZMP a[0]
+                ce = c * ep
+                out["zeta"][sl] = a[0] + ce
+                out["zetad"][sl] = w * ce
+                out["zetadd"][sl] = (w * w) * ce
+                out["x"][sl] = self.q[j, 0] + 0.5 * ce + self.k[j] / ep
+            else:  # polynomial (c = 0)
+                out["zeta"][sl] = _poly1(a, s, 0)
+                out["zetad"][sl] = _poly1(a, s, 1)
+                out["zetadd"][sl] = _poly1(a, s, 2)
+                out["x"][sl] = _poly1(self.q[j], s, 0) + self.k[j] / ep
+        out["xd"] = w * (out["zeta"] - out["x"])  # eq. 6
+        out["xdd"] = w * (out["zetad"] - out["xd"])
+        out["piece"] = piece
+        return out
+
+    def _evaluate_gather(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        t = np.atleast_1d(t)
         j, s = self.locate(t)
         w = self.w
         ep = np.exp(w * s)[:, None]
@@ -84,6 +125,20 @@ class DCMReference:
         xd = w * (z - x)  # eq. 6
         xdd = w * (zd - xd)
         return {"zeta": z, "zetad": zd, "zetadd": zdd, "x": x, "xd": xd, "xdd": xdd, "piece": j}
+
+
+_FAC = {d: np.array([np.prod([k - m for m in range(d)]) for k in range(N_COEF)], dtype=np.float64)
+        for d in range(3)}
+
+
+def _poly1(a: np.ndarray, s: np.ndarray, deriv: int) -> np.ndarray:
+    """``sum_k a[k] d^deriv s^k`` for one coefficient set ``a`` (7, 2) and ``s`` (m, 1)."""
+    f = _FAC[deriv]
+    out = np.broadcast_to(a[N_COEF - 1] * f[N_COEF - 1], (s.shape[0], 2)).copy()
+    for i in range(N_COEF - 2, deriv - 1, -1):
+        out *= s
+        out += a[i] * f[i]
+    return out
 
 
 def _horner(a: np.ndarray, s: np.ndarray, deriv: int) -> np.ndarray:
@@ -114,28 +169,42 @@ def particular_com(a: np.ndarray, w: float) -> np.ndarray:
     return q
 
 
-def _state_in_step(fs: Footsteps, i: int, tau: float, w: float) -> np.ndarray:
-    """(pos, vel, acc) (3, 2) of the unsmoothed step reference of step ``i`` at time ``tau``."""
-    e = np.exp(w * (tau - fs.t_end[i])) * (fs.zeta_E[i] - fs.p[i])
-    return np.stack([fs.p[i] + e, w * e, w * w * e])
-
-
-def _window_coefficients(T: float, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """Polynomial (7, 2) from states A, C (3, 2) and middle value B (2,), eq. 11."""
-    Pb = np.stack([A[0], B, C[0], A[1], C[1], A[2], C[2]], axis=-1)  # (2, 7)
-    return smoothing.coefficients(T, Pb).T  # (7, 2)
-
-
 def _chain(a, c, q, L, w, x_start):
-    """COM decaying coefficients ``k`` along pieces from ``x_start``; returns (k, x_end)."""
+    """COM decaying coefficients ``k`` along pieces from ``x_start``; returns (k, x_end).
+
+    Continuity of ``x`` at each junction: ``k_j = x_j - Q_j(0) - c_j/2`` and
+    ``x_{j+1} = Q_j(L_j) + (c_j/2) exp(omega L_j) + k_j exp(-omega L_j)``.
+    """
     n = len(L)
+    q_end = _poly_at(q, L)  # (n, 2)
+    e_end = q_end + 0.5 * c * np.exp(w * L)[:, None]
+    s0 = q[:, 0, :] + 0.5 * c
+    d = np.exp(-w * L)
     k = np.empty((n, 2))
     x = np.asarray(x_start, dtype=np.float64).copy()
     for j in range(n):
-        k[j] = x - q[j, 0] - 0.5 * c[j]
-        Lj = L[j]
-        x = smoothing.polyval(q[j].T, Lj) + 0.5 * c[j] * np.exp(w * Lj) + k[j] * np.exp(-w * Lj)
+        k[j] = x - s0[j]
+        x = e_end[j] + k[j] * d[j]
     return k, x
+
+
+def _poly_at(a: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``sum_k a[j, k] s_j^k`` for coefficient stacks ``a`` (n, 7, 2) and scalars ``s`` (n,)."""
+    out = a[:, -1, :].copy()
+    for i in range(a.shape[1] - 2, -1, -1):
+        out = out * s[:, None] + a[:, i, :]
+    return out
+
+
+def _states(fs: Footsteps, i: np.ndarray, tau: np.ndarray, w: float) -> np.ndarray:
+    """(pos, vel, acc) (3, m, 2) of the unsmoothed references of steps ``i`` at ``tau``."""
+    e = np.exp(w * (tau - fs.t_end[i]))[:, None] * (fs.zeta_E[i] - fs.p[i])
+    return np.stack([fs.p[i] + e, w * e, w * w * e])
+
+
+def _boundary_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """P_b rows (m, 2, 7) from states A, C (3, m, 2) and middle values B (m, 2)."""
+    return np.stack([A[0], B, C[0], A[1], C[1], A[2], C[2]], axis=-1)
 
 
 def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
@@ -148,32 +217,32 @@ def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
     T_t, ht, Tw = fs.T_t, 0.5 * fs.T_t, fs.t_shift
     n = fs.n
     n_pieces = 1 + n + (n - 1)
-    t0 = np.empty(n_pieces)
-    L = np.empty(n_pieces)
     a = np.zeros((n_pieces, N_COEF, 2))
     c = np.zeros((n_pieces, 2))
+    i = np.arange(n)
+    jp = 1 + 2 * i  # step pieces (eq. 8)
+    jw = jp[:-1] + 1  # smoothing windows
+    t0 = np.empty(n_pieces)
+    L = np.empty(n_pieces)
     kind = np.empty(n_pieces, dtype=np.int64)
     step = np.empty(n_pieces, dtype=np.int64)
-    # weight shift: filled after the tuning below
     t0[0], L[0], kind[0], step[0] = 0.0, Tw, 0, -1
-    for i in range(n):
-        jp = 1 + 2 * i
-        start = Tw if i == 0 else fs.t_end[i - 1] + ht
-        end = fs.t_end[i] - ht if i < n - 1 else fs.t_end[i]
-        t0[jp], L[jp], kind[jp], step[jp] = start, end - start, 1, i
-        a[jp, 0] = fs.p[i]
-        c[jp] = np.exp(w * (start - fs.t_end[i])) * (fs.zeta_E[i] - fs.p[i])
-        if i < n - 1:
-            jw = jp + 1
-            A = _state_in_step(fs, i, fs.t_end[i] - ht, w)
-            C = _state_in_step(fs, i + 1, fs.t_end[i] + ht, w)
-            a[jw] = _window_coefficients(T_t, A, fs.zeta_E[i], C)
-            t0[jw], L[jw], kind[jw], step[jw] = fs.t_end[i] - ht, T_t, 2, i
+    start = np.concatenate([[Tw], fs.t_end[:-1] + ht])
+    end = np.concatenate([fs.t_end[:-1] - ht, fs.t_end[-1:]])
+    t0[jp], L[jp], kind[jp], step[jp] = start, end - start, 1, i
+    a[jp, 0] = fs.p
+    c[jp] = np.exp(w * (start - fs.t_end))[:, None] * (fs.zeta_E - fs.p)
+    iw = i[:-1]
+    A = _states(fs, iw, fs.t_end[iw] - ht, w)
+    C = _states(fs, iw + 1, fs.t_end[iw] + ht, w)
+    a[jw] = np.swapaxes(smoothing.coefficients(T_t, _boundary_rows(A, fs.zeta_E[iw], C)), 1, 2)
+    t0[jw], L[jw], kind[jw], step[jw] = fs.t_end[iw] - ht, T_t, 2, iw
     # Weight shift polynomial: zeta_B is free; the COM must reach the periodic orbit.
-    A = np.stack([x0, np.zeros(2), np.zeros(2)])
-    C = _state_in_step(fs, 0, Tw, w)
-    a_lo = _window_coefficients(Tw, A, np.zeros(2), C)
-    a_hi = _window_coefficients(Tw, A, np.ones(2), C)
+    A0 = np.stack([x0, np.zeros(2), np.zeros(2)])[:, None, :]
+    C0 = _states(fs, np.array([0]), np.array([Tw]), w)
+    rows = np.concatenate([_boundary_rows(A0, np.zeros((1, 2)), C0),
+                           _boundary_rows(A0, np.ones((1, 2)), C0)])
+    a_lo, a_hi = np.swapaxes(smoothing.coefficients(Tw, rows), 1, 2)
     jw0 = 2 + 2 * periodic_step  # the window at the end of periodic_step
     cyc = slice(jw0, jw0 + 4)
     q = particular_com(a, w)
@@ -183,18 +252,17 @@ def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
     x_a = (beta - S) / (1.0 - np.exp(-w * L[cyc].sum()))
 
     def x_at_cycle(a0):
+        q[0] = particular_com(a0[None], w)[0]
         a[0] = a0
-        qq = particular_com(a[: jw0 + 1], w)
-        _, x_end = _chain(a[:jw0], c[:jw0], qq[:jw0], L[:jw0], w, x0)
-        return x_end
+        return _chain(a[:jw0], c[:jw0], q[:jw0], L[:jw0], w, x0)[1]
 
     lo, hi = x_at_cycle(a_lo), x_at_cycle(a_hi)
-    zB = (x_a - lo) / (hi - lo)  # affine in zeta_B, per coordinate
-    a[0] = _window_coefficients(Tw, A, zB, C)
-    q = particular_com(a, w)
+    zB = (x_a - lo) / (hi - lo)  # x(t0[jw0]) is affine in zeta_B, per coordinate
+    x_at_cycle(a_lo + zB * (a_hi - a_lo))  # coefficients are affine in zeta_B too
     k, _ = _chain(a, c, q, L, w, x0)
     return DCMReference(w=w, b=b, t0=t0, L=L, a=a, c=c, q=q, k=k, kind=kind, step=step,
-                        x0=np.asarray(x0, dtype=np.float64), periodic_piece=jw0, pieces_per_cycle=4)
+                        x0=np.asarray(x0, dtype=np.float64), periodic_piece=jw0,
+                        pieces_per_cycle=4, zeta_B0=zB)
 
 
 def raw_reference(fs: Footsteps, w: float, t: np.ndarray) -> np.ndarray:

@@ -84,8 +84,19 @@ def _periodic_step(cfg: ExowalkConfig) -> int:
     return 0 if abs(cfg.gait.initial_step.L_S - 0.5 * cfg.gait.step.L_S) < 1e-12 else 1
 
 
-def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
-    g, body = cfg.gait, cfg.body
+X_COLUMNS = tuple(c for c in PLAN_COLUMNS if c.endswith("_x"))  # advance by a stride per cycle
+
+
+def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
+    """Plan the walk of ``cfg``.
+
+    With ``tile`` (the default) the samples up to the end of the first repeated cycle are
+    computed and the cycle is then repeated sample by sample (forward positions shifted by
+    one stride per cycle), as the paper repeats its first whole step cycle; this needs the
+    period and its start to be whole numbers of ``dt`` and falls back to evaluating every
+    sample otherwise. ``tile=False`` evaluates every sample (the tests compare the two).
+    """
+    g = cfg.gait
     k = float(g.stretch)
     if not k > 0:
         raise ExowalkError("gait.stretch", f"must be > 0, got {k}")
@@ -93,8 +104,7 @@ def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
     b = lipm.preview_gain(w, g.dT)
     n = int(round(g.duration / g.dt)) + 1
     t = np.arange(n, dtype=np.float64) * g.dt
-    tau = t / k
-    fs = plan_footsteps(cfg, w, float(tau[-1]))
+    fs = plan_footsteps(cfg, w, float(t[-1] / k))
     ps = _periodic_step(cfg)
     period = k * 2.0 * g.step.T_S
     periodic_start = k * float(fs.t_end[ps])
@@ -105,15 +115,59 @@ def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
             f"got {g.duration:g} s",
         )
     ref = build_reference(fs, w, b, np.zeros(2), ps)
-    ev = ref.evaluate(tau)
-    zeta, zetad = ev["zeta"], ev["zetad"]
-    zeta_d = desired_dcm(zeta, zetad, w, b)
-    zmp = lipm.zmp_control(zeta_d, zeta, b)
-
     shapes = {
         0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0])),
         1: swing_shape(g.step, g.step.T_S - g.T_t),
     }
+    nP, nS = period / g.dt, periodic_start / g.dt
+    whole = abs(nP - round(nP)) < 1e-9 * nP and abs(nS - round(nS)) < 1e-9 * max(nS, 1.0)
+    i_end = int(round(nS)) + int(round(nP)) if (tile and whole) else n
+    sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k)
+    if i_end < n:
+        sig, q, dq, ddq = _tile(sig, (q, dq, ddq), t, int(round(nS)), int(round(nP)),
+                                float(fs.p[ps + 2, 0] - fs.p[ps, 0]))
+    traj = JointTrajectory(g.dt, q, dq, ddq, period, periodic_start)
+    meta = _meta(cfg, fs, w, b, k, sig["pelvis_z"], period, periodic_start, float(t[-1]), q)
+    return GaitPlan(traj, sig, meta, fs, ref, shapes)
+
+
+def _tile(sig: dict, joint: tuple, t: np.ndarray, s0: int, nc: int, stride: float):
+    """Repeat the samples ``[s0, s0 + nc)`` to the end of ``t`` (block copies); forward
+    positions advance by ``stride`` per cycle."""
+    n, m = len(t), len(sig["t"])
+    cols = list(PLAN_COLUMNS[1:])
+    S = np.empty((len(cols), n))
+    for i, c in enumerate(cols):
+        S[i, :m] = sig[c]
+    xrows = [i for i, c in enumerate(cols) if c in X_COLUMNS]
+    J = [np.empty((n, a.shape[1])) for a in joint]
+    for a, out in zip(joint, J):
+        out[:m] = a
+    start, cyc = m, 1
+    while start < n:
+        ln = min(nc, n - start)
+        S[:, start:start + ln] = S[:, s0:s0 + ln]
+        for r in xrows:
+            S[r, start:start + ln] += cyc * stride
+        for out in J:
+            out[start:start + ln] = out[s0:s0 + ln]
+        start += ln
+        cyc += 1
+    full = {"t": t}
+    full.update({c: S[i] for i, c in enumerate(cols)})
+    return (full, *J)
+
+
+def _evaluate(cfg: ExowalkConfig, fs: Footsteps, ref: DCMReference, shapes: dict,
+              t: np.ndarray, w: float, b: float, k: float):
+    """plan.csv signals and joint angles / rates (stretched time) at the times ``t``."""
+    g, body = cfg.gait, cfg.body
+    n = len(t)
+    tau = t / k
+    ev = ref.evaluate(tau)
+    zeta, zetad = ev["zeta"], ev["zetad"]
+    zeta_d = desired_dcm(zeta, zetad, w, b)
+    zmp = lipm.zmp_control(zeta_d, zeta, b)
     ank = ankle_trajectories(fs, shapes, body.ankle_height, tau)
 
     l1, l2 = body.thigh_length, body.shank_length
@@ -146,12 +200,15 @@ def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
         r = (ank[key] - H, ank[key + "d"] - pelvis_d, ank[key + "dd"] - pelvis_dd)
         roll, hip, knee = ik.leg_ik(r, side, l1, l2, field=field_name)
         angles[key + "hr"], angles[key + "hp"], angles[key + "kp"] = roll, hip, knee
-    q = np.column_stack([angles[j][0] for j in JOINTS])
-    dq = np.column_stack([angles[j][1] for j in JOINTS]) / k
-    ddq = np.column_stack([angles[j][2] for j in JOINTS]) / (k * k)
+    q = np.empty((n, len(JOINTS)))
+    dq = np.empty_like(q)
+    ddq = np.empty_like(q)
+    for i, j in enumerate(JOINTS):
+        q[:, i] = angles[j][0]
+        dq[:, i] = angles[j][1] / k
+        ddq[:, i] = angles[j][2] / (k * k)
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq)) and np.all(np.isfinite(ddq))):
         raise ExowalkError("gait", "the plan produced non-finite joint angles")
-    traj = JointTrajectory(g.dt, q, dq, ddq, period, periodic_start)
 
     support = _support(fs, ank, tau)
     raw = raw_reference(fs, w, tau)
@@ -167,9 +224,7 @@ def plan_gait(cfg: ExowalkConfig) -> GaitPlan:
     sig["dcm_path_x"], sig["dcm_path_y"] = zeta[:, 0], zeta[:, 1]
     sig["dcm_raw_x"], sig["dcm_raw_y"] = raw[:, 0], raw[:, 1]
     sig["support"] = support.astype(np.float64)
-    sig = {c: sig[c] for c in PLAN_COLUMNS}
-    meta = _meta(cfg, fs, w, b, k, z_p, period, periodic_start, float(t[-1]), q)
-    return GaitPlan(traj, sig, meta, fs, ref, shapes)
+    return {c: sig[c] for c in PLAN_COLUMNS}, q, dq, ddq
 
 
 def _support(fs: Footsteps, ank: dict, tau: np.ndarray) -> np.ndarray:
