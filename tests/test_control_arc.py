@@ -227,6 +227,9 @@ def _toy_arc(variant="arc"):
 
 
 def test_arc_learns_periodic_disturbance_and_beats_pd():
+    """On the paper's scale (true inertia 1.5x M_d, so the nominal model is a fair one and the
+    observer estimates a bounded Q2) the paper's `arc` learns. On the SI MuJoCo plant, whose
+    inertia is ~1e3 M_d, the same code oscillates: see docs/interpretation.md."""
     cycles = 6
     pd = _toy_run(PDController(), cycles)
     arc = _toy_run(_toy_arc("arc"), cycles)
