@@ -1,0 +1,127 @@
+"""The paper's claims (Section IV-B, Fig. 16) set beside this run's numbers, from the files.
+
+Reads only what the commands wrote (plan.csv/plan.json of ``exowalk plan``; log.csv and
+metrics.json of each controller under the comparison folder), so the verdicts can be redone
+by anyone from the same files. Each row says what the paper claims, what this run measured,
+and whether they agree; a disagreement is stated plainly.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import ConvexHull
+
+from exowalk.analysis.report import Section, Table
+from exowalk.joints import JOINTS
+
+
+def _support_polygons(meta: dict, t: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(time mask, 2-D corner points of the feet on the ground) per support configuration."""
+    g = meta["geometry"]
+    hx, hy = 0.5 * g["foot_length"], 0.5 * g["foot_width"]
+    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    out = []
+    steps = meta["footsteps"]
+    feet0 = meta["initial_feet"]
+    first = steps[0]["t_start"] if steps else np.inf
+    out.append((t < first, np.vstack([corners + np.array(feet0["left"]), corners + np.array(feet0["right"])])))
+    for s in steps:
+        stance = np.array([s["zmp_x"], s["zmp_y"]])
+        other_y = feet0[s["swing_side"]][1]
+        in_step = (t >= s["t_start"]) & (t < s["t_end"])
+        for lo, hi, sx in ((s["t_start"], s["swing_start"], s["swing_from_x"]),
+                           (s["swing_end"], s["t_end"], s["swing_to_x"])):
+            m = in_step & (t >= lo) & (t < hi)
+            out.append((m, np.vstack([corners + stance, corners + np.array([sx, other_y])])))
+        m = in_step & (t >= s["swing_start"]) & (t < s["swing_end"])
+        out.append((m, corners + stance))
+    return out
+
+
+def zmp_margin(plan: pd.DataFrame, meta: dict) -> float:
+    """Smallest distance [m] of the ZMP inside its support polygon (negative: outside)."""
+    t = plan["t"].to_numpy()
+    zmp = plan[["zmp_x", "zmp_y"]].to_numpy()
+    covered = np.zeros(len(t), bool)
+    margin = np.inf
+    for mask, pts in _support_polygons(meta, t):
+        if not mask.any():
+            continue
+        covered |= mask
+        hull = ConvexHull(pts)
+        # equations: n . x + d <= 0 inside, |n| = 1, so -(n.x + d) is the distance to each face.
+        dist = -(zmp[mask] @ hull.equations[:, :2].T + hull.equations[:, 2])
+        margin = min(margin, float(dist.min(axis=1).min()))
+    if not covered.all():  # after the last footstep: no support polygon defined
+        margin = min(margin, np.inf)
+    return margin
+
+
+def _cycle_rmse(metrics: dict, j: str) -> list[float]:
+    return list(metrics["joints"][j].get("per_cycle", {}).get("rmse_deg", []))
+
+
+def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: str = "pd") -> Section:
+    plan = pd.read_csv(plan_dir / "plan.csv")
+    meta = json.loads((plan_dir / "plan.json").read_text())
+    m_arc = json.loads((compare_dir / arc / "metrics.json").read_text())
+    m_pd = json.loads((compare_dir / base / "metrics.json").read_text())
+    log = pd.read_csv(compare_dir / arc / "log.csv")
+    rows: list[list[object]] = []
+
+    margin = zmp_margin(plan, meta)
+    rows.append(["II-B: constant ZMP kept inside the support polygon",
+                 f"smallest ZMP margin inside the feet's support polygon: {margin * 1000:.1f} mm",
+                 "agrees" if margin >= 0 else "DISAGREES"])
+    rng = meta.get("joint_ranges", {})
+    hip = max(rng.get(j, {}).get("max_deg", 0) for j in ("lhp", "rhp"))
+    knee = max(rng.get(j, {}).get("max_deg", 0) for j in ("lkp", "rkp"))
+    rows.append(["IV-B: the planned trajectory is suitable for walking",
+                 f"hip flexion up to {hip:.1f} deg, knee up to {knee:.1f} deg "
+                 "(human level walking: hip about +23 deg, knee about 67 deg in swing)",
+                 "plausible" if hip < 40 and knee < 75 else "DISAGREES"])
+
+    last = {j: _cycle_rmse(m_arc, j) for j in JOINTS}
+    bounded = all(len(v) >= 2 and np.isfinite(v[-1]) for v in last.values())
+    trend = ", ".join(f"{j} {v[0]:.2f}->{v[-1]:.2f}" for j, v in last.items() if v)
+    falling = [j for j, v in last.items() if len(v) >= 2 and v[-1] < v[0]]
+    growing = [j for j, v in last.items() if len(v) >= 2 and v[-1] > 1.1 * v[0]]
+    if bounded and len(falling) == 6:
+        verdict = "agrees"
+    elif bounded and not growing:
+        verdict = "bounded, but not falling on every joint"
+    else:
+        verdict = f"DISAGREES: RMSE grows on {', '.join(j.upper() for j in growing)}" if growing else "DISAGREES"
+    rows.append(["IV-B: ARC's tracking errors of all six joints converge to a bounded range",
+                 f"RMSE per gait cycle, first -> last [deg]: {trend}; falling on {len(falling)} of 6",
+                 verdict])
+
+    limit = m_arc.get("torque_limit_nm", {})
+    tau = {j: log[f"tau_{j}"].to_numpy() for j in JOINTS if f"tau_{j}" in log}
+    at_limit = sum(int(np.sum(np.abs(v) >= limit.get(j, np.inf) * (1 - 1e-9))) for j, v in tau.items())
+    share = at_limit / max(1, sum(len(v) for v in tau.values()))
+    tmax = ", ".join(f"{j} {np.max(np.abs(v)):.1f}" for j, v in tau.items())
+    rows.append(["IV-B (Fig. 10): the control input of each joint is bounded",
+                 f"max |tau| [N m]: {tmax}; {at_limit} joint-ticks ({share:.1%}) at the drive limit",
+                 "agrees" if at_limit == 0 else "bounded only by the drive's saturation"])
+
+    phi = log[[f"phi_{j}" for j in JOINTS]].to_numpy() if all(f"phi_{j}" in log for j in JOINTS) else None
+    if phi is not None:
+        pmax = float(np.nanmax(np.abs(phi)))
+        at_bound = float(np.mean(np.abs(phi[-len(phi) // 10:]) > 0.99))
+        rows.append(["III-D, IV-B (Figs. 13-14): phi-hat stays in its bounds and saturates gradually",
+                     f"max |phi-hat| = {pmax:.3f} (bound 1); share at the bound over the last tenth: "
+                     f"{at_bound:.0%}", "agrees" if pmax <= 1.0 + 1e-12 else "DISAGREES"])
+
+    better = [j for j in JOINTS if m_arc["joints"][j]["rmse_deg"] < m_pd["joints"][j]["rmse_deg"]]
+    rows.append(["IV-B (Fig. 16): ARC tracks better than PD on LKP, LHR, RKP, RHR, similar on LHP, RHP",
+                 f"ARC has the lower RMSE on {', '.join(j.upper() for j in better) or 'no joint'}",
+                 "agrees" if set(better) >= {"lkp", "rkp", "lhr", "rhr"} else "DISAGREES"])
+    text = ["Each row sets a claim of the paper beside what this run measured. The simulation was "
+            "not tuned to agree; where the verdict is DISAGREES, this run does not reproduce the claim."]
+    return Section("The paper's claims beside this run", text=text,
+                   tables=[Table("Claims and measurements", ["paper's claim", "this run", "verdict"], rows)])

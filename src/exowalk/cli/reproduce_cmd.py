@@ -1,0 +1,65 @@
+"""``exowalk reproduce``: the paper's experiment (Section IV) end to end, into one report.
+
+Plans the gait (files and Figs. 5-6 at the top of ``--out``), runs every controller on the
+same simulated plant, disturbances, seed and reference (``--out/compare/<controller>/``), and
+writes ``report.html`` with the counterparts of Figs. 5-16 and the paper's claims beside this
+run's numbers.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli import app
+from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
+from exowalk.errors import ExowalkError
+
+
+@app.command("reproduce")
+def reproduce(
+    out: OutOpt,
+    duration: Annotated[
+        Optional[float], typer.Option("--duration", help="Seconds to simulate (default: gait.duration).")
+    ] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d (default: plant.seed).")] = None,
+    config: ConfigOpt = None,
+) -> None:
+    """Plan, simulate PD and every ARC variant, compare, and write report.html."""
+    from exowalk.analysis.claims import claims_section
+    from exowalk.analysis.figures_compare import compare_sections
+    from exowalk.analysis.figures_learning import learning_sections
+    from exowalk.analysis.figures_plan import plan_sections
+    from exowalk.analysis.figures_tracking import tracking_sections
+    from exowalk.analysis.report import Section, write_report
+    from exowalk.cli.compare_cmd import DEFAULT_CONTROLLERS, run_comparison
+    from exowalk.config import config_to_toml
+    from exowalk.planning import plan_gait, write_plan
+
+    if duration is not None and not (duration > 0):
+        raise ExowalkError("--duration", f"must be > 0 s, got {duration}")
+    cfg = get_config(config)
+    folder = out_dir(out)
+    t0 = time.perf_counter()
+    (folder / "config.toml").write_text(config_to_toml(cfg))
+    plan = plan_gait(cfg)
+    write_plan(plan, folder)
+    typer.echo(f"planned {plan.meta['duration_s']:g} s of walking, period {plan.meta['period_s']:g} s")
+    sections = plan_sections(folder)
+    cmp_dir = folder / "compare"
+    run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True, echo=typer.echo)
+    for name in ("pd", "arc"):
+        sections += tracking_sections(cmp_dir / name, name, folder)
+    sections += learning_sections(cmp_dir / "arc", "arc", folder)
+    sections += compare_sections(cmp_dir, folder)
+    sections.insert(0, claims_section(folder, cmp_dir))
+    sections.append(Section("Configuration", text=[
+        "The run used these parameters (the paper's values unless overridden); "
+        "config.toml beside this report reproduces it with `exowalk reproduce --config config.toml`."]))
+    meta = (f"seed {seed if seed is not None else cfg.plant.seed}, "
+            f"{duration if duration is not None else cfg.gait.duration:g} s per controller, "
+            f"wall time {time.perf_counter() - t0:.0f} s")
+    path = write_report(folder, sections, "exowalk: DCM planning and adaptive repetitive control, reproduced", meta)
+    typer.echo(f"wrote {path}")
