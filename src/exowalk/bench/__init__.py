@@ -8,6 +8,7 @@ import importlib
 MODULES: list[str] = []  # e.g. "exowalk.bench.planning"; each area adds its own line
 MODULES.append("exowalk.bench.control")
 MODULES.append("exowalk.bench.sim")
+MODULES.append("exowalk.bench.planning")
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:

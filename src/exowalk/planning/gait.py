@@ -123,19 +123,30 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     whole = abs(nP - round(nP)) < 1e-9 * nP and abs(nS - round(nS)) < 1e-9 * max(nS, 1.0)
     i_end = int(round(nS)) + int(round(nP)) if (tile and whole) else n
     sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k)
+    q_range = (q.min(axis=0), q.max(axis=0), float(sig["pelvis_z"].min()), float(sig["pelvis_z"].max()))
     if i_end < n:
         sig, q, dq, ddq = _tile(sig, (q, dq, ddq), t, int(round(nS)), int(round(nP)),
                                 float(fs.p[ps + 2, 0] - fs.p[ps, 0]))
     traj = JointTrajectory(g.dt, q, dq, ddq, period, periodic_start)
-    meta = _meta(cfg, fs, w, b, k, sig["pelvis_z"], period, periodic_start, float(t[-1]), q)
+    for arr in sig.values():
+        arr.setflags(write=False)
+    meta = _meta(cfg, fs, w, b, k, q_range, period, periodic_start, float(t[-1]))
     return GaitPlan(traj, sig, meta, fs, ref, shapes)
+
+
+# plan.csv columns that equal another one (the pelvis and hips follow the COM horizontally,
+# the hips share the pelvis height, the resulting DCM is the smoothed reference): one array
+ALIASES: dict[str, str] = {
+    "pelvis_x": "com_x", "pelvis_y": "com_y", "lhip_x": "com_x", "rhip_x": "com_x",
+    "lhip_z": "pelvis_z", "rhip_z": "pelvis_z", "dcm_path_x": "dcm_x", "dcm_path_y": "dcm_y",
+}
 
 
 def _tile(sig: dict, joint: tuple, t: np.ndarray, s0: int, nc: int, stride: float):
     """Repeat the samples ``[s0, s0 + nc)`` to the end of ``t`` (block copies); forward
     positions advance by ``stride`` per cycle."""
     n, m = len(t), len(sig["t"])
-    cols = list(PLAN_COLUMNS[1:])
+    cols = [c for c in PLAN_COLUMNS[1:] if c not in ALIASES]
     S = np.empty((len(cols), n))
     for i, c in enumerate(cols):
         S[i, :m] = sig[c]
@@ -143,19 +154,27 @@ def _tile(sig: dict, joint: tuple, t: np.ndarray, s0: int, nc: int, stride: floa
     J = [np.empty((n, a.shape[1])) for a in joint]
     for a, out in zip(joint, J):
         out[:m] = a
-    start, cyc = m, 1
-    while start < n:
-        ln = min(nc, n - start)
-        S[:, start:start + ln] = S[:, s0:s0 + ln]
+    # whole cycles in one broadcast copy each, then the partial last one
+    C, rest = divmod(n - m, nc)
+    if C:
+        S[:, m:m + C * nc].reshape(len(cols), C, nc)[:] = S[:, None, s0:s0 + nc]
+        shift = np.repeat(stride * np.arange(1, C + 1, dtype=np.float64), nc)
         for r in xrows:
-            S[r, start:start + ln] += cyc * stride
+            S[r, m:m + C * nc] += shift
         for out in J:
-            out[start:start + ln] = out[s0:s0 + ln]
-        start += ln
-        cyc += 1
+            out[m:m + C * nc].reshape(C, nc, out.shape[1])[:] = out[None, s0:s0 + nc]
+    if rest:
+        a0 = m + C * nc
+        S[:, a0:] = S[:, s0:s0 + rest]
+        for r in xrows:
+            S[r, a0:] += (C + 1) * stride
+        for out in J:
+            out[a0:] = out[s0:s0 + rest]
     full = {"t": t}
     full.update({c: S[i] for i, c in enumerate(cols)})
-    return (full, *J)
+    for c, src in ALIASES.items():
+        full[c] = full[src]
+    return ({c: full[c] for c in PLAN_COLUMNS}, *J)
 
 
 def _evaluate(cfg: ExowalkConfig, fs: Footsteps, ref: DCMReference, shapes: dict,
@@ -224,6 +243,8 @@ def _evaluate(cfg: ExowalkConfig, fs: Footsteps, ref: DCMReference, shapes: dict
     sig["dcm_path_x"], sig["dcm_path_y"] = zeta[:, 0], zeta[:, 1]
     sig["dcm_raw_x"], sig["dcm_raw_y"] = raw[:, 0], raw[:, 1]
     sig["support"] = support.astype(np.float64)
+    for c, src in ALIASES.items():
+        sig[c] = sig[src]
     return {c: sig[c] for c in PLAN_COLUMNS}, q, dq, ddq
 
 
@@ -240,7 +261,7 @@ def _side(s: int) -> str:
     return "left" if s > 0 else "right"
 
 
-def _meta(cfg, fs: Footsteps, w, b, k, z_p, period, periodic_start, t_end, q) -> dict:
+def _meta(cfg, fs: Footsteps, w, b, k, q_range, period, periodic_start, t_end) -> dict:
     g, body = cfg.gait, cfg.body
     phases = [
         {"name": "weight_shift", "t_start": 0.0, "t_end": k * fs.t_shift},
@@ -271,8 +292,8 @@ def _meta(cfg, fs: Footsteps, w, b, k, z_p, period, periodic_start, t_end, q) ->
             "dcm_end_x": float(fs.zeta_E[i, 0]),
             "dcm_end_y": float(fs.zeta_E[i, 1]),
         })
-    qd = np.rad2deg(q)
-    ranges = {j: {"min_deg": float(qd[:, i].min()), "max_deg": float(qd[:, i].max())}
+    qmin, qmax, zmin, zmax = q_range
+    ranges = {j: {"min_deg": float(np.rad2deg(qmin[i])), "max_deg": float(np.rad2deg(qmax[i]))}
               for i, j in enumerate(JOINTS)}
     return {
         "omega": w,
@@ -298,8 +319,8 @@ def _meta(cfg, fs: Footsteps, w, b, k, z_p, period, periodic_start, t_end, q) ->
             "hip_width": body.hip_width,
             "foot_length": body.foot_length,
             "foot_width": body.foot_width,
-            "pelvis_height": float(z_p.max()),
-            "pelvis_height_min": float(z_p.min()),
+            "pelvis_height": zmax,
+            "pelvis_height_min": zmin,
         },
         "joint_ranges": ranges,
         "walking_speed_mps": float(g.step.L_S / (2.0 * g.step.T_S) / k),

@@ -1,0 +1,48 @@
+"""Planner benchmark: the paper's 50 s walk at 1 kHz, and the growth with the step count.
+
+``plan_50s_ms``: median wall time of ``plan_gait`` for the default config (angles, rates and
+every plan.csv signal for 50 s at 1 kHz). ``plan_steps_ms``: the same for walks of 10, 40 and
+160 steps (duration set so the walk holds that many steps); ``plan_steps_direct_ms``: the
+same with every sample evaluated from the pieces (``tile=False``), the planner's raw cost.
+"""
+
+from __future__ import annotations
+
+import time
+
+from exowalk.config import ExowalkConfig, config_from_dict
+
+
+def _median_ms(fn, reps: int) -> float:
+    fn()  # warm-up
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    ts.sort()
+    return 1e3 * ts[len(ts) // 2]
+
+
+def config_for_steps(n_steps: int) -> ExowalkConfig:
+    g = ExowalkConfig().gait
+    k = g.stretch
+    duration = k * (g.weight_shift + g.initial_step.T_S + (n_steps - 1) * g.step.T_S)
+    return config_from_dict({"gait": {"duration": round(duration, 6)}})
+
+
+def run(quick: bool = False) -> dict:
+    from exowalk.planning import plan_gait
+
+    reps = 3 if quick else 15
+    cfg = ExowalkConfig()
+    out: dict = {"plan_50s_ms": round(_median_ms(lambda: plan_gait(cfg), reps), 3)}
+    steps, direct = {}, {}
+    for n in (10, 40, 160):
+        c = config_for_steps(n)
+        r = max(1, reps // (1 + n // 40))
+        steps[str(n)] = round(_median_ms(lambda: plan_gait(c), r), 3)
+        direct[str(n)] = round(_median_ms(lambda: plan_gait(c, tile=False), r), 3)
+    out["plan_steps_ms"] = steps
+    out["plan_steps_direct_ms"] = direct
+    return out
