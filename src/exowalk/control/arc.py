@@ -19,8 +19,9 @@ periodic part), and over the first period the memory returns 0 (phi_hat = 0 on [
 The RBF input is x = [q_d, dq, ddq] with ddq a low-passed backward difference of dq (or the
 reference ddq_d, config ``ddq_source``). The applied (saturated) torque feeds the observer.
 
-Variants (``control/registry.py``): ``arc`` (49) + observer; ``arc-partial`` (35) +
-observer; ``arc-noobserver`` (49) without observer; ``rbf`` (tau1 only).
+Variants (``control/variants.py``): ``arc`` (49) + RBF + observer; ``arc-partial`` (35) +
+RBF + observer; ``arc-noobserver`` (49) + RBF; ``rbf`` (tau1 only); ``arc-rlc`` (49) with the
+plain feedback, no RBF, no observer (an ablation).
 
 Safety: a non-finite or absurd (|value| > 1e6) q, dq or reference, or a non-finite result,
 gives zero torque and ``input_fault = 1`` for the tick, and no learned or filtered state is
