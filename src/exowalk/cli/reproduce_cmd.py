@@ -49,7 +49,8 @@ def reproduce(
     typer.echo(f"planned {plan.meta['duration_s']:g} s of walking, period {plan.meta['period_s']:g} s")
     sections = plan_sections(folder)
     cmp_dir = folder / "compare"
-    run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True, echo=typer.echo)
+    run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True,
+                   echo=typer.echo, logs="main")
     for name in ("pd", "arc"):
         sections += tracking_sections(cmp_dir / name, name, folder)
     sections += learning_sections(cmp_dir / "arc", "arc", folder)
