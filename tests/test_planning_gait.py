@@ -200,3 +200,25 @@ def test_cli_plan_and_bad_config(tmp_path):
     for f in ("trajectory.csv", "plan.csv", "plan.json", "plan_dcm_xy.png", "plan_com.png",
               "plan_ankles.png", "plan_joints.png"):
         assert (tmp_path / "o" / f).is_file(), f
+
+
+def test_left_first_is_the_mirror_image(plan):
+    m = plan_gait(config_from_dict({"gait": {"first_swing": "left"}}))
+    a, b = plan.trajectory, m.trajectory
+    swap = [JOINTS.index(j) for j in ("rhp", "rkp", "lhp", "lkp", "lhr", "rhr")]
+    assert np.allclose(b.q, a.q[:, swap], atol=1e-12)
+    assert np.allclose(m.signals["com_y"], -plan.signals["com_y"], atol=1e-12)
+
+
+def test_other_initial_step_still_periodic():
+    """An initial step other than half a stride: the cycle starts one step later."""
+    cfg = config_from_dict({"gait": {"initial_step": {"L_S": 0.25}, "duration": 32.0}})
+    p = plan_gait(cfg, tile=False)
+    tr = p.trajectory
+    g = cfg.gait
+    t1 = g.weight_shift + g.initial_step.T_S + g.step.T_S  # end of the first repeated step
+    cyc = (tr.periodic_start / g.stretch - t1) / (2 * g.step.T_S)
+    assert cyc == pytest.approx(round(cyc)) and 0 <= round(cyc) <= 4
+    n, s = int(round(tr.period / tr.dt)), int(round(tr.periodic_start / tr.dt))
+    assert np.abs(tr.q[s + n:] - tr.q[s:-n]).max() < 1e-10
+    assert np.allclose(np.diff(p.footsteps.p[:4, 0]), [0.25, 0.33, 0.33])

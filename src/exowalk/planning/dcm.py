@@ -6,7 +6,9 @@ pieces, each ``zeta(s) = sum_k a_k s^k + c exp(omega s)`` in the piece's local t
 - the *weight shift* ``[0, T_w]``: the sixth-degree polynomial of eqs. 10-11 from standing
   (``zeta = x_c0``, ``zetad = zetadd = 0``) to the initial step's reference state; its free
   middle value ``zeta_B`` is chosen so that the COM (eq. 6) enters the periodic orbit of the
-  repeated cycle exactly (see :func:`build_reference`);
+  repeated cycle exactly (see :func:`build_reference`; possible when the initial step is half
+  a stride, the paper's case; otherwise ``zeta_B`` is the mean of its ends and the COM
+  reaches the orbit as ``exp(-omega t)``);
 - each step ``i``: eq. 8 with the constant mid-foot ZMP ``p_i`` ending on ``zeta_E,i``,
   ``zeta_R(t) = p_i + exp(omega (t - t_end_i)) (zeta_E,i - p_i)``;
 - each change of support ``t_end_i``: the polynomial of eqs. 10-11 over
@@ -63,6 +65,7 @@ class DCMReference:
     periodic_piece: int  # first piece of the repeated cycle (a window)
     pieces_per_cycle: int
     zeta_B0: np.ndarray  # middle value of the weight-shift polynomial (tuned, see above)
+    orbit_error: np.ndarray  # COM minus the periodic orbit where the repeated cycle begins
 
     def locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         j = np.searchsorted(self.t0, t, side="right") - 1
@@ -256,13 +259,20 @@ def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
         a[0] = a0
         return _chain(a[:jw0], c[:jw0], q[:jw0], L[:jw0], w, x0)[1]
 
-    lo, hi = x_at_cycle(a_lo), x_at_cycle(a_hi)
-    zB = (x_a - lo) / (hi - lo)  # x(t0[jw0]) is affine in zeta_B, per coordinate
-    x_at_cycle(a_lo + zB * (a_hi - a_lo))  # coefficients are affine in zeta_B too
+    if periodic_step == 0:
+        # the initial step is the tail of a repeated step: tune zeta_B so that the COM is on
+        # the periodic orbit from there on
+        lo, hi = x_at_cycle(a_lo), x_at_cycle(a_hi)
+        zB = (x_a - lo) / (hi - lo)  # x(t0[jw0]) is affine in zeta_B, per coordinate
+    else:
+        # an initial step of another length: the COM reaches the orbit as exp(-omega t)
+        # (the caller starts the periodic part once that is below rounding)
+        zB = 0.5 * (A0[0, 0] + C0[0, 0])
+    x_end = x_at_cycle(a_lo + zB * (a_hi - a_lo))  # coefficients are affine in zeta_B too
     k, _ = _chain(a, c, q, L, w, x0)
     return DCMReference(w=w, b=b, t0=t0, L=L, a=a, c=c, q=q, k=k, kind=kind, step=step,
                         x0=np.asarray(x0, dtype=np.float64), periodic_piece=jw0,
-                        pieces_per_cycle=4, zeta_B0=zB)
+                        pieces_per_cycle=4, zeta_B0=zB, orbit_error=x_end - x_a)
 
 
 def raw_reference(fs: Footsteps, w: float, t: np.ndarray) -> np.ndarray:

@@ -107,14 +107,17 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     fs = plan_footsteps(cfg, w, float(t[-1] / k))
     ps = _periodic_step(cfg)
     period = k * 2.0 * g.step.T_S
-    periodic_start = k * float(fs.t_end[ps])
+    ref = build_reference(fs, w, b, np.zeros(2), ps)
+    # whole cycles until the COM is on its periodic orbit to rounding (none in the paper's case)
+    err = float(np.abs(ref.orbit_error).max())
+    extra = 0 if err < 1e-13 else int(np.ceil(np.log(err / 1e-13) / (w * 2.0 * g.step.T_S)))
+    periodic_start = k * float(fs.t_end[ps] + extra * 2.0 * g.step.T_S)
     if periodic_start + period > t[-1] + 0.5 * g.dt:
         raise ExowalkError(
             "gait.duration",
             f"must cover the start and one whole cycle: at least {periodic_start + period:g} s, "
             f"got {g.duration:g} s",
         )
-    ref = build_reference(fs, w, b, np.zeros(2), ps)
     shapes = {
         0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0])),
         1: swing_shape(g.step, g.step.T_S - g.T_t),
