@@ -9,6 +9,7 @@ MODULES: list[str] = []  # e.g. "exowalk.bench.planning"; each area adds its own
 MODULES.append("exowalk.bench.control")
 MODULES.append("exowalk.bench.sim")
 MODULES.append("exowalk.bench.planning")
+MODULES.append("exowalk.bench.loop")
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:

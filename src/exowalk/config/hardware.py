@@ -113,8 +113,9 @@ class SafetyConfig(StrictModel):
     soft_stiffness: float = Field(200.0, ge=0.0, description="wall stiffness inside the soft zone [N m/rad]")
     soft_damping: float = Field(5.0, ge=0.0, description="damping toward the limit in the soft zone [N m s/rad]")
     velocity_limit: list[float] = Field(
-        default_factory=lambda: [3.0] * N_JOINTS,
-        description="|dq| limit [rad/s] (5000 r/min through 160:1 is 3.27 rad/s)",
+        default_factory=lambda: [3.0, 4.5, 3.0, 4.5, 2.0, 2.0],
+        description="|dq| limit [rad/s]; the reference may use at most 90% of it "
+        "(the default plan's knees reach 3.7 rad/s; 5000 r/min through 160:1 is 3.27 rad/s)",
     )
     tracking_error_limit: list[float] = Field(
         default_factory=lambda: [0.35] * N_JOINTS, description="|q - q_ref| limit [rad]"

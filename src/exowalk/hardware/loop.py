@@ -51,7 +51,7 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware.bus import JointBus, JointState
 from exowalk.hardware.log import CycleLog
-from exowalk.hardware.supervisor import SafetyState, Supervisor, Trip
+from exowalk.hardware.supervisor import SafetyState, Supervisor, Trip, check_reference
 from exowalk.joints import JOINTS, N_JOINTS, columns
 from exowalk.planning.trajectory import JointTrajectory, Reference
 
@@ -92,7 +92,7 @@ class Realtime:
         self._sched = None
         self._locked = False
 
-    def apply(self, helpers: list[int] | None = None) -> dict[str, str]:
+    def apply(self, helpers: list[int] | None = None, writer: int | None = None) -> dict[str, str]:
         """Set up the calling thread; move the other threads (``helpers``: native ids, default all) off its CPU."""
         if not self.enable:
             self.report = {k: "off (hardware.realtime = false)" for k in
@@ -124,6 +124,15 @@ class Realtime:
             self._sched = (os.sched_getscheduler(0), os.sched_getparam(0))
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
             self.report["sched_fifo"] = f"priority {self.priority}"
+            if writer is not None:
+                # The log writer holds the GIL in short bursts; preempted by ordinary processes it
+                # would make the loop wait for the GIL (priority inversion), so it runs FIFO too, lower.
+                try:
+                    os.sched_setscheduler(writer, os.SCHED_FIFO, os.sched_param(max(1, self.priority - 10)))
+                    self._writer = writer
+                    self.report["sched_fifo"] += f", log writer {max(1, self.priority - 10)}"
+                except OSError:
+                    pass
         except (OSError, AttributeError) as err:
             self._sched = None
             self.report["sched_fifo"] = f"not permitted: {err}"
@@ -141,6 +150,11 @@ class Realtime:
 
     def undo(self) -> None:
         libc = _libc()
+        if getattr(self, "_writer", None) is not None:
+            try:
+                os.sched_setscheduler(self._writer, os.SCHED_OTHER, os.sched_param(0))
+            except OSError:
+                pass
         if self._locked and libc is not None:
             libc.munlockall()
         if self._sched is not None:
@@ -266,6 +280,7 @@ class RealtimeLoop:
     # -- the run ----------------------------------------------------------------------------
     def run(self) -> LoopResult:
         cfg, bus, sup, ctrl = self.cfg, self.bus, self.sup, self.controller
+        check_reference(self.traj, cfg)
         self.out.mkdir(parents=True, exist_ok=True)
         period = cfg.period
         P = int(round(period * 1e9))
@@ -297,13 +312,13 @@ class RealtimeLoop:
             key_thread = threading.Thread(target=self._key_reader, args=(key_stop,), daemon=True)
             key_thread.start()
         old_switch = sys.getswitchinterval()
-        sys.setswitchinterval(2e-4)
+        sys.setswitchinterval(5e-5)
         gc_was_enabled = gc.isenabled()
         gc.collect()
         gc.freeze()  # no collector pauses inside the loop: everything alive now is left alone
         gc.disable()
         rt = Realtime(cfg.realtime, cfg.cpu, cfg.priority)
-        rt_report = rt.apply()
+        rt_report = rt.apply(writer=log._thread.native_id)
         phase = RAMP if ramp_T > 0 else GAIT
         fade_start = 0.0
         hold_next = False
