@@ -71,8 +71,9 @@ def plan_sections(out_dir: Path) -> list[Section]:
     figs: list[Figure] = []
 
     # Fig. 5: DCM in the x-y plane
-    fig, ax = plt.subplots(figsize=(11, 3.8))
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(13, 3.8), gridspec_kw={"width_ratios": [3.2, 1]})
     _feet(ax, meta, t_max)
+    _feet(az, meta, t_max)
     ax.plot(P["dcm_raw_x"], P["dcm_raw_y"], "--", color="0.45", lw=1, label="DCM reference, unsmoothed (eq. 8)")
     ax.plot(P["dcm_path_x"], P["dcm_path_y"], color="tab:green", lw=2.2, alpha=0.6,
             label="DCM reference, smoothed (eqs. 10-11)")
@@ -83,13 +84,28 @@ def plan_sections(out_dir: Path) -> list[Section]:
     ax.set_ylabel("y [m]")
     ax.legend(fontsize=7, loc="upper left", ncol=3)
     ax.set_title("DCM and ZMP in the x-y plane (Fig. 5)")
+    # zoom on the corner of the first repeated change of support
+    steps = meta["footsteps"]
+    if len(steps) > 2:
+        cx, cy = steps[1]["dcm_end_x"], steps[1]["dcm_end_y"]
+        az.plot(P["dcm_raw_x"], P["dcm_raw_y"], "--", color="0.45", lw=1)
+        az.plot(P["dcm_path_x"], P["dcm_path_y"], color="tab:green", lw=2.2, alpha=0.6)
+        az.plot(P["dcm_x"], P["dcm_y"], color="k", lw=0.9)
+        az.plot(P["zmp_x"], P["zmp_y"], color="tab:orange", lw=1)
+        az.plot([cx], [cy], "k+", ms=8)
+        az.set_xlim(cx - 0.025, cx + 0.025)
+        az.set_ylim(cy - 0.015, cy + 0.006)
+        az.set_aspect("equal")
+        az.set_title("zoom: one change of support", fontsize=9)
+        az.set_xlabel("x [m]")
     fig.tight_layout()
     fig.savefig(out_dir / "plan_dcm_xy.png", dpi=110)
     plt.close(fig)
     figs.append(Figure("plan_dcm_xy.png",
                        "Fig. 5: footsteps (support polygons), the unsmoothed DCM reference, the smoothed "
                        "reference, the DCM that integrating eq. 7 under the ZMP of eq. 9 gives, and that "
-                       "ZMP; weight shift, initial step and two repeated cycles. The desired DCM zeta_d "
+                       "ZMP; weight shift, initial step and two repeated cycles; right: the corner "
+                       "zeta_E (+) of one change of support, rounded over T_t. The desired DCM zeta_d "
                        "fed to eq. 9 (plan.csv dcm_ref) is the reference continued dT ahead and lies far "
                        "off this plot."))
 

@@ -13,9 +13,11 @@ pieces, each ``zeta(s) = sum_k a_k s^k + c exp(omega s)`` in the piece's local t
   ``zeta_R(t) = p_i + exp(omega (t - t_end_i)) (zeta_E,i - p_i)``;
 - each change of support ``t_end_i``: the polynomial of eqs. 10-11 over
   ``[t_end_i - T_t/2, t_end_i + T_t/2]`` with ``zeta_A, zetad_A, zetadd_A`` from step ``i``,
-  ``zeta_C, zetad_C, zetadd_C`` from step ``i + 1`` and ``zeta_B = zeta_E,i`` (the corner of
-  the unsmoothed zigzag at the middle moment). Position, velocity and acceleration match at
-  both ends, so ``zeta_R`` is C^2 and the COM C^3.
+  ``zeta_C, zetad_C, zetadd_C`` from step ``i + 1`` and ``zeta_B = (zeta_A + zeta_C) / 2``
+  (halfway at the middle moment: the DCM rounds the corner ``zeta_E,i`` of the unsmoothed
+  zigzag and the ZMP moves monotonically from foot to foot; taking ``zeta_B = zeta_E,i``
+  instead makes the DCM hook through the corner and the ZMP overshoot both foot centres).
+  Position, velocity and acceleration match at both ends, so ``zeta_R`` is C^2, the COM C^3.
 
 The desired DCM of eq. 9 is ``zeta_d(t) = zeta_R(t + dT)`` where, as eq. 8 assumes, the
 reference is continued over the preview ``dT`` with the ZMP it has at ``t``:
@@ -238,7 +240,8 @@ def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
     iw = i[:-1]
     A = _states(fs, iw, fs.t_end[iw] - ht, w)
     C = _states(fs, iw + 1, fs.t_end[iw] + ht, w)
-    a[jw] = np.swapaxes(smoothing.coefficients(T_t, _boundary_rows(A, fs.zeta_E[iw], C)), 1, 2)
+    zB = 0.5 * (A[0] + C[0])
+    a[jw] = np.swapaxes(smoothing.coefficients(T_t, _boundary_rows(A, zB, C)), 1, 2)
     t0[jw], L[jw], kind[jw], step[jw] = fs.t_end[iw] - ht, T_t, 2, iw
     # Weight shift polynomial: zeta_B is free; the COM must reach the periodic orbit.
     A0 = np.stack([x0, np.zeros(2), np.zeros(2)])[:, None, :]
