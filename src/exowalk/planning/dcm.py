@@ -212,12 +212,23 @@ def _boundary_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
     return np.stack([A[0], B, C[0], A[1], C[1], A[2], C[2]], axis=-1)
 
 
+def _zmp_inside(a: np.ndarray, T: float, w: float, box: tuple[float, float]) -> bool:
+    """Whether the ZMP ``zeta - zetad / omega`` of polynomial ``a`` (7, 2) over ``[0, T]``
+    stays in the box ``|x| <= box[0]``, ``|y| <= box[1]``."""
+    s = np.linspace(0.0, T, 101)[:, None]
+    p = _poly1(a, s, 0) - _poly1(a, s, 1) / w
+    return bool(np.all(np.abs(p[:, 0]) <= box[0]) and np.all(np.abs(p[:, 1]) <= box[1]))
+
+
 def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
-                    periodic_step: int) -> DCMReference:
+                    periodic_step: int, support_box: tuple[float, float] | None = None
+                    ) -> DCMReference:
     """Pieces of the smoothed DCM reference and of the COM for the footsteps ``fs``.
 
     ``periodic_step``: the step whose end window starts the repeated cycle (its pieces and
-    all later ones repeat every two steps, shifted by ``p[i+2] - p[i]``).
+    all later ones repeat every two steps, shifted by ``p[i+2] - p[i]``). ``support_box``:
+    half length and half width of the two standing feet's hull (around ``x0``), the limit of
+    the weight-shift ZMP.
     """
     T_t, ht, Tw = fs.T_t, 0.5 * fs.T_t, fs.t_shift
     n = fs.n
@@ -262,15 +273,16 @@ def build_reference(fs: Footsteps, w: float, b: float, x0: np.ndarray,
         a[0] = a0
         return _chain(a[:jw0], c[:jw0], q[:jw0], L[:jw0], w, x0)[1]
 
+    zB = 0.5 * (A0[0, 0] + C0[0, 0])  # the chord midpoint, as in the windows
     if periodic_step == 0:
         # the initial step is the tail of a repeated step: tune zeta_B so that the COM is on
-        # the periodic orbit from there on
+        # the periodic orbit from there on, unless that would push the weight-shift ZMP out
+        # of the two feet (then the COM reaches the orbit as exp(-omega t) and the caller
+        # starts the periodic part once that is below rounding)
         lo, hi = x_at_cycle(a_lo), x_at_cycle(a_hi)
-        zB = (x_a - lo) / (hi - lo)  # x(t0[jw0]) is affine in zeta_B, per coordinate
-    else:
-        # an initial step of another length: the COM reaches the orbit as exp(-omega t)
-        # (the caller starts the periodic part once that is below rounding)
-        zB = 0.5 * (A0[0, 0] + C0[0, 0])
+        tuned = (x_a - lo) / (hi - lo)  # x(t0[jw0]) is affine in zeta_B, per coordinate
+        if support_box is None or _zmp_inside(a_lo + tuned * (a_hi - a_lo), Tw, w, support_box):
+            zB = tuned
     x_end = x_at_cycle(a_lo + zB * (a_hi - a_lo))  # coefficients are affine in zeta_B too
     k, _ = _chain(a, c, q, L, w, x0)
     return DCMReference(w=w, b=b, t0=t0, L=L, a=a, c=c, q=q, k=k, kind=kind, step=step,

@@ -107,7 +107,8 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     fs = plan_footsteps(cfg, w, float(t[-1] / k))
     ps = _periodic_step(cfg)
     period = k * 2.0 * g.step.T_S
-    ref = build_reference(fs, w, b, np.zeros(2), ps)
+    box = (0.5 * cfg.body.foot_length, fs.half_spacing + 0.5 * cfg.body.foot_width)
+    ref = build_reference(fs, w, b, np.zeros(2), ps, box)
     # whole cycles until the COM is on its periodic orbit to rounding (none in the paper's case)
     err = float(np.abs(ref.orbit_error).max())
     extra = 0 if err < 1e-13 else int(np.ceil(np.log(err / 1e-13) / (w * 2.0 * g.step.T_S)))
