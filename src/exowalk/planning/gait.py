@@ -90,11 +90,13 @@ X_COLUMNS = tuple(c for c in PLAN_COLUMNS if c.endswith("_x"))  # advance by a s
 def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     """Plan the walk of ``cfg``.
 
-    With ``tile`` (the default) the samples up to the end of the first repeated cycle are
-    computed and the cycle is then repeated sample by sample (forward positions shifted by
-    one stride per cycle), as the paper repeats its first whole step cycle; this needs the
-    period and its start to be whole numbers of ``dt`` and falls back to evaluating every
-    sample otherwise. ``tile=False`` evaluates every sample (the tests compare the two).
+    With ``tile`` (the default) the samples up to the middle of the first repeated cycle are
+    computed, its second step is the mirror image of the first (left <-> right, y -> -y,
+    x + half a stride), and the cycle is then repeated sample by sample (forward positions
+    shifted by one stride per cycle), as the paper repeats its first whole step cycle; this
+    needs the period and its start to be whole numbers of ``dt`` and falls back to evaluating
+    every sample otherwise. ``tile=False`` evaluates every sample (the tests compare the two).
+    The arrays of ``signals`` are read-only; some columns share one array (``ALIASES``).
     """
     g = cfg.gait
     k = float(g.stretch)
@@ -126,11 +128,18 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     nP, nS = period / g.dt, periodic_start / g.dt
     whole = abs(nP - round(nP)) < 1e-9 * nP and abs(nS - round(nS)) < 1e-9 * max(nS, 1.0)
     i_end = int(round(nS)) + int(round(nP)) if (tile and whole) else n
-    sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k)
+    s0, nc = int(round(nS)), int(round(nP))
+    stride = float(fs.p[ps + 2, 0] - fs.p[ps, 0])
+    if i_end < n and nc % 2 == 0:
+        # the second step of the cycle is the mirror image of the first (left <-> right,
+        # y -> -y, x -> x + stride / 2): evaluate half the cycle and mirror it
+        sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end - nc // 2], w, b, k)
+        sig, q, dq, ddq = _mirror_half(sig, (q, dq, ddq), t[:i_end], s0, nc // 2, 0.5 * stride)
+    else:
+        sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k)
     q_range = (q.min(axis=0), q.max(axis=0), float(sig["pelvis_z"].min()), float(sig["pelvis_z"].max()))
     if i_end < n:
-        sig, q, dq, ddq = _tile(sig, (q, dq, ddq), t, int(round(nS)), int(round(nP)),
-                                float(fs.p[ps + 2, 0] - fs.p[ps, 0]))
+        sig, q, dq, ddq = _tile(sig, (q, dq, ddq), t, s0, nc, stride)
     traj = JointTrajectory(g.dt, q, dq, ddq, period, periodic_start)
     for arr in sig.values():
         arr.setflags(write=False)
@@ -146,11 +155,45 @@ ALIASES: dict[str, str] = {
 }
 
 
+_MIRROR_JOINTS = [JOINTS.index(j) for j in ("rhp", "rkp", "lhp", "lkp", "lhr", "rhr")]
+
+
+def _mirror_source(c: str) -> tuple[str, float]:
+    """plan.csv column whose mirror image gives ``c``: (source, sign of y)."""
+    if c.startswith("l") and c[1:4] in ("hip", "ank"):
+        c = "r" + c[1:]
+    elif c.startswith("r") and c[1:4] in ("hip", "ank"):
+        c = "l" + c[1:]
+    return c, (-1.0 if c.endswith("_y") or c == "support" else 1.0)
+
+
+def _mirror_half(sig: dict, joint: tuple, t: np.ndarray, s0: int, hn: int, half: float):
+    """Append ``hn`` samples: the mirror image of ``[s0, s0 + hn)`` half a cycle later."""
+    src = slice(s0, s0 + hn)
+    out = {"t": t}
+    for c in PLAN_COLUMNS[1:]:
+        if c in ALIASES:
+            continue
+        sc, sign = _mirror_source(c)
+        tail = sign * sig[sc][src]
+        if c in X_COLUMNS:
+            tail = tail + half
+        out[c] = np.concatenate([sig[c], tail])
+    for c, a in ALIASES.items():
+        out[c] = out[a]
+    J = tuple(np.concatenate([a, a[src][:, _MIRROR_JOINTS]]) for a in joint)
+    return ({c: out[c] for c in PLAN_COLUMNS}, *J)
+
+
+CONSTANT_COLUMNS = ("lankle_y", "rankle_y")  # each ankle stays on its foot line
+
+
 def _tile(sig: dict, joint: tuple, t: np.ndarray, s0: int, nc: int, stride: float):
     """Repeat the samples ``[s0, s0 + nc)`` to the end of ``t`` (block copies); forward
     positions advance by ``stride`` per cycle."""
     n, m = len(t), len(sig["t"])
-    cols = [c for c in PLAN_COLUMNS[1:] if c not in ALIASES]
+    const = {c: float(sig[c][0]) for c in CONSTANT_COLUMNS}
+    cols = [c for c in PLAN_COLUMNS[1:] if c not in ALIASES and c not in const]
     S = np.empty((len(cols), n))
     for i, c in enumerate(cols):
         S[i, :m] = sig[c]
@@ -176,6 +219,7 @@ def _tile(sig: dict, joint: tuple, t: np.ndarray, s0: int, nc: int, stride: floa
             out[a0:] = out[s0:s0 + rest]
     full = {"t": t}
     full.update({c: S[i] for i, c in enumerate(cols)})
+    full.update({c: np.broadcast_to(np.float64(v), (n,)) for c, v in const.items()})
     for c, src in ALIASES.items():
         full[c] = full[src]
     return ({c: full[c] for c in PLAN_COLUMNS}, *J)
