@@ -2,6 +2,7 @@
 parameter, or returns a finite, periodic plan whose ZMP is mid-foot in single support."""
 
 import numpy as np
+from scipy.spatial import ConvexHull
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -50,3 +51,10 @@ def test_random_gaits_plan_or_refuse(T_S, L_S, h_f, T_t, stretch, h, dT):
     pre = p.signals["t"] < stretch * cfg.gait.weight_shift
     assert np.all(np.abs(zmp[pre, 0]) <= g["foot_length"] / 2 + 1e-9)
     assert np.all(np.abs(zmp[pre, 1]) <= g["hip_spacing"] / 2 + g["foot_width"] / 2 + 1e-9)
+    # double support: the ZMP stays in the convex hull of both feet
+    fl, fw = g["foot_length"], g["foot_width"]
+    corners = np.array([[sx * fl / 2, sy * fw / 2] for sx in (-1, 1) for sy in (-1, 1)])
+    la, ra = p.xy("lankle"), p.xy("rankle")
+    for i in np.nonzero((sup == 0) & ~pre)[0][::10]:
+        hull = ConvexHull(np.vstack([la[i] + corners, ra[i] + corners]))
+        assert np.all(hull.equations[:, :2] @ zmp[i] + hull.equations[:, 2] <= 1e-9)
