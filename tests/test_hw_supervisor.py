@@ -16,6 +16,14 @@ from exowalk.joints import INDEX, N_JOINTS
 from exowalk.planning.trajectory import Reference
 
 P = 0.001
+FAST = [True]
+
+
+@pytest.fixture(autouse=True, params=[True, False], ids=["kernel", "python"])
+def implementation(request):
+    """Every test runs against the numba kernels and against the Python reference."""
+    FAST[0] = request.param
+    yield
 
 
 class Feeder:
@@ -23,7 +31,7 @@ class Feeder:
 
     def __init__(self, cfg: HardwareConfig | None = None):
         self.cfg = cfg or HardwareConfig()
-        self.sup = Supervisor(self.cfg)
+        self.sup = Supervisor(self.cfg, fast=FAST[0])
         self.sup.armed = True
         self.meas = JointState()
         self.meas.enabled[:] = True
@@ -84,7 +92,7 @@ def test_nominal_motion_never_trips_with_pd_on_the_mock():
     traj = synthetic_trajectory(period=5.2)
     bus = MockBus(P, q0=traj.q[0], inertia=0.1, damping=2.0)
     pd = PDController(cfg.control.pd)
-    sup = Supervisor(cfg.hardware)
+    sup = Supervisor(cfg.hardware, fast=FAST[0])
     sup.armed = True
     bus.enable()
     meas, ref = JointState(), Reference()
@@ -386,3 +394,55 @@ def test_soft_limits_push_back_and_damp_only_inside_the_zone():
     f.sup.reset()
     assert f.step(tau_cmd=zero)[j] == pytest.approx(s.soft_stiffness * pen + s.soft_damping * 0.4)
     assert f.sup.state == SafetyState.OK
+
+
+# -- the kernel agrees with the reference on random states -------------------------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_val = st.one_of(st.floats(-4.0, 4.0), st.sampled_from([np.nan, np.inf, -np.inf, 0.0, 1.99, 2.01]))
+_vec = st.lists(_val, min_size=N_JOINTS, max_size=N_JOINTS)
+_bools = st.lists(st.booleans(), min_size=N_JOINTS, max_size=N_JOINTS)
+_cycle = st.fixed_dictionaries({
+    "q": _vec, "dq": _vec, "ref_q": _vec, "ref_dq": _vec, "tau": _vec,
+    "fresh": _bools, "fault": _bools, "alive": _bools, "enabled": _bools,
+    "estop": st.booleans(), "overrun": st.booleans(), "gap": st.sampled_from([1.0, 1.0, 1.0, 30.0]),
+    "settle": st.integers(0, 3),
+})
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(_cycle, min_size=1, max_size=6), st.booleans())
+def test_kernel_and_python_reference_agree(cycles, armed):
+    cfg = HardwareConfig()
+    cfg.safety.stale_cycles = 2
+    cfg.safety.stuck_cycles = 2
+    cfg.max_consecutive_overruns = 1
+    a, b = Supervisor(cfg, fast=True), Supervisor(cfg, fast=False)
+    for s in (a, b):
+        s.armed = armed
+    start = 0.0
+    for k, c in enumerate(cycles):
+        for _ in range(c["settle"] + 1):
+            meas = JointState()
+            meas.q[:] = c["q"]
+            meas.dq[:] = c["dq"]
+            meas.fresh[:] = c["fresh"]
+            meas.fault[:] = c["fault"]
+            meas.alive[:] = c["alive"]
+            meas.enabled[:] = c["enabled"]
+            meas.error_code[:] = 0x2310
+            meas.estop = c["estop"]
+            ref = Reference()
+            ref.q[:] = np.nan_to_num(c["ref_q"])
+            ref.dq[:] = np.nan_to_num(c["ref_dq"])
+            tau = np.array(c["tau"]) * 30.0
+            start += c["gap"] * P
+            outs = [s.step(k, k * P, start, c["overrun"], meas, ref, tau).copy() for s in (a, b)]
+            assert a.fired == b.fired
+            assert (a.state, a.trip, a.trip_joint) == (b.state, b.trip, b.trip_joint)
+            np.testing.assert_equal(a.trip_value, b.trip_value)
+            assert (a.sat_mask, a.soft_mask) == (b.sat_mask, b.soft_mask)
+            np.testing.assert_allclose(outs[0], outs[1], rtol=1e-12, atol=1e-12)
+            assert np.isfinite(outs[0]).all()
+    assert [e.reason for e in a.events] == [e.reason for e in b.events]

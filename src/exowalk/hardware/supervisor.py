@@ -54,6 +54,7 @@ import enum
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware.bus import JointState
@@ -102,10 +103,201 @@ class TripEvent:
     state: str
 
 
+# -- the checks as one numba kernel (the Python method ``Supervisor._checks_py`` is the reference
+# implementation; the tests compare the two on random states) -------------------------------------
+S_ESTOP, S_GAP, S_GAPMAX, S_OVR, S_CONSEC, S_MAXOVR, S_ARMED, S_JUMP, S_STUCKV, S_STUCKN, S_STALEN, S_TRACK = range(12)
+
+
+@njit(cache=True)
+def _check_kernel(q, dq, fresh, fault, alive, enabled, error_code, ref_q, ref_dq, tau_cmd,
+                  q_prev, stuck, stale, q_min, q_max, v_max, e_max, scal, first):
+    """All checks of one cycle in the module docstring's order; returns (fired, finite) and
+    writes the first trip's (reason, joint, value, limit) into ``first``."""
+    n = q.shape[0]
+    fired = 0
+    have = False
+    first[0] = 0.0
+    # e-stop, loop watchdog, overruns
+    if scal[S_ESTOP] != 0.0:
+        fired |= 1 << 1
+        if not have:
+            first[0], first[1], first[2], first[3] = 1.0, -1.0, 1.0, 0.0
+            have = True
+    if scal[S_GAP] > scal[S_GAPMAX]:
+        fired |= 1 << 2
+        if not have:
+            first[0], first[1], first[2], first[3] = 2.0, -1.0, scal[S_GAP], scal[S_GAPMAX]
+            have = True
+    if scal[S_OVR] != 0.0:
+        fired |= 1 << 3
+        if not have:
+            first[0], first[1], first[2], first[3] = 3.0, -1.0, scal[S_CONSEC], scal[S_MAXOVR]
+            have = True
+    # drives
+    jf = -1
+    for j in range(n):
+        if fault[j]:
+            jf = j
+            break
+    if jf < 0 and scal[S_ARMED] != 0.0:
+        for j in range(n):
+            if not enabled[j]:
+                jf = j
+                break
+    if jf >= 0:
+        fired |= 1 << 4
+        if not have:
+            first[0], first[1], first[2], first[3] = 4.0, jf, error_code[jf], 0.0
+            have = True
+    for j in range(n):
+        if not alive[j]:
+            fired |= 1 << 5
+            if not have:
+                first[0], first[1], first[2], first[3] = 5.0, j, 0.0, 0.0
+                have = True
+            break
+    # freshness
+    js = -1
+    for j in range(n):
+        if fresh[j]:
+            stale[j] = 0
+        else:
+            stale[j] += 1
+        if js < 0 and stale[j] >= scal[S_STALEN]:
+            js = j
+    if js >= 0:
+        fired |= 1 << 6
+        if not have:
+            first[0], first[1], first[2], first[3] = 6.0, js, stale[js], scal[S_STALEN]
+            have = True
+    # sensor sanity
+    finite = True
+    jn = -1
+    for j in range(n):
+        if not (np.isfinite(q[j]) and np.isfinite(dq[j])):
+            finite = False
+            jn = j
+            break
+    if not finite:
+        fired |= 1 << 7
+        if not have:
+            v = q[jn] if not np.isfinite(q[jn]) else dq[jn]
+            first[0], first[1], first[2], first[3] = 7.0, jn, v, 0.0
+            have = True
+    else:
+        jj = -1
+        jst = -1
+        dj = 0.0
+        for j in range(n):
+            d = abs(q[j] - q_prev[j])
+            if jj < 0 and d > scal[S_JUMP] and fresh[j]:
+                jj = j
+                dj = d
+            if d == 0.0 and abs(ref_dq[j]) > scal[S_STUCKV]:
+                stuck[j] += 1
+            else:
+                stuck[j] = 0
+            if jst < 0 and stuck[j] >= scal[S_STUCKN]:
+                jst = j
+            q_prev[j] = q[j]
+        if jj >= 0:
+            fired |= 1 << 8
+            if not have:
+                first[0], first[1], first[2], first[3] = 8.0, jj, dj, scal[S_JUMP]
+                have = True
+        if jst >= 0:
+            fired |= 1 << 9
+            if not have:
+                first[0], first[1], first[2], first[3] = 9.0, jst, q[jst], scal[S_STUCKN]
+                have = True
+        for j in range(n):
+            if q[j] < q_min[j]:
+                fired |= 1 << 10
+                if not have:
+                    first[0], first[1], first[2], first[3] = 10.0, j, q[j], q_min[j]
+                    have = True
+                break
+        for j in range(n):
+            if q[j] > q_max[j]:
+                fired |= 1 << 10
+                if not have:
+                    first[0], first[1], first[2], first[3] = 10.0, j, q[j], q_max[j]
+                    have = True
+                break
+        for j in range(n):
+            if abs(dq[j]) > v_max[j]:
+                fired |= 1 << 11
+                if not have:
+                    first[0], first[1], first[2], first[3] = 11.0, j, dq[j], v_max[j]
+                    have = True
+                break
+        if scal[S_TRACK] != 0.0:
+            for j in range(n):
+                if abs(q[j] - ref_q[j]) > e_max[j]:
+                    fired |= 1 << 12
+                    if not have:
+                        first[0], first[1], first[2], first[3] = 12.0, j, q[j] - ref_q[j], e_max[j]
+                        have = True
+                    break
+    for j in range(n):
+        if not np.isfinite(tau_cmd[j]):
+            fired |= 1 << 13
+            if not have:
+                first[0], first[1], first[2], first[3] = 13.0, j, tau_cmd[j], 0.0
+                have = True
+            break
+    return fired, finite
+
+
+@njit(cache=True)
+def _output_kernel(state, q, dq, tau_cmd, finite, tau_max, q_min, q_max, zone, k_wall, b_wall,
+                   D, safe_tau, tau):
+    """The torque of the state (module docstring); returns (sat_mask, soft_mask)."""
+    n = q.shape[0]
+    sat = 0
+    soft = 0
+    if state == 0:
+        for j in range(n):
+            t = tau_cmd[j]
+            pen = q[j] - (q_max[j] - zone)
+            if pen > 0.0:
+                soft |= 1 << j
+                t -= k_wall * pen
+                if dq[j] > 0.0:
+                    t -= b_wall * dq[j]
+            pen = (q_min[j] + zone) - q[j]
+            if pen > 0.0:
+                soft |= 1 << j
+                t += k_wall * pen
+                if dq[j] < 0.0:
+                    t -= b_wall * dq[j]
+            if t > tau_max[j]:
+                t = tau_max[j]
+                sat |= 1 << j
+            elif t < -tau_max[j]:
+                t = -tau_max[j]
+                sat |= 1 << j
+            tau[j] = t
+    elif state == 1 and finite:
+        for j in range(n):
+            t = -D[j] * dq[j]
+            tau[j] = min(safe_tau, max(-safe_tau, t))
+    else:
+        for j in range(n):
+            tau[j] = 0.0
+    for j in range(n):
+        if not np.isfinite(tau[j]):
+            for i in range(n):
+                tau[i] = 0.0
+            break
+    return sat, soft
+
+
 class Supervisor:
     """See the module docstring. ``step`` returns the torque to send (an owned array)."""
 
-    def __init__(self, cfg: HardwareConfig):
+    def __init__(self, cfg: HardwareConfig, fast: bool = True):
+        self.fast = fast  # the numba kernels; False: the Python reference implementation
         s = cfg.safety
         self.period = cfg.period
         self.max_overruns = cfg.max_consecutive_overruns
@@ -133,10 +325,22 @@ class Supervisor:
         self._stuck = np.zeros(n, dtype=np.int64)
         self._stale = np.zeros(n, dtype=np.int64)
         self._b = np.zeros(n, dtype=bool)
+        self._scal = np.zeros(12)
+        self._scal[S_GAPMAX] = self.gap_max
+        self._scal[S_MAXOVR] = self.max_overruns
+        self._scal[S_JUMP] = self.jump
+        self._scal[S_STUCKV] = self.stuck_speed
+        self._scal[S_STUCKN] = self.stuck_cycles
+        self._scal[S_STALEN] = self.stale_cycles
+        self._firstbuf = np.zeros(4)
         self.events: list[TripEvent] = []
         self.estop_request = False  # set from a signal handler or a key reader thread
         self.armed = False  # drives expected in Operation enabled
         self.reset()
+        if fast:  # compile (or load from the cache) now, not in the loop's first cycle
+            self.step(0, 0.0, 0.0, False, JointState(), Reference(), self._tau)
+            self.events.clear()
+            self.reset()
 
     # -- state ----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -190,6 +394,30 @@ class Supervisor:
         """
         self.fired = 0
         self._first = None
+        q, dq, b, tmp = meas.q, meas.dq, self._b, self._tmp
+        if self.fast:
+            sc = self._scal
+            sc[S_ESTOP] = self.estop_request or meas.estop
+            sc[S_GAP] = 0.0 if self._last_start is None else start - self._last_start
+            self._last_start = start
+            self._consecutive_overruns = self._consecutive_overruns + 1 if overrun else 0
+            sc[S_OVR] = self._consecutive_overruns > self.max_overruns or self._overrun_trip
+            sc[S_CONSEC] = self._consecutive_overruns
+            sc[S_ARMED] = self.armed
+            sc[S_TRACK] = self.state == SafetyState.OK and self.check_tracking
+            fired, finite = _check_kernel(q, dq, meas.fresh, meas.fault, meas.alive, meas.enabled,
+                                          meas.error_code, ref.q, ref.dq, tau_cmd, self._q_prev,
+                                          self._stuck, self._stale, self.q_min, self.q_max, self.v_max,
+                                          self.e_max, sc, self._firstbuf)
+            self.fired = fired
+            if fired:
+                fb = self._firstbuf
+                self._first = (Trip(int(fb[0])), int(fb[1]), float(fb[2]), float(fb[3]))
+            return self._transition(cycle, t, q, dq, tau_cmd, finite)
+        return self._checks_py(cycle, t, start, overrun, meas, ref, tau_cmd)
+
+    def _checks_py(self, cycle, t, start, overrun, meas, ref, tau_cmd) -> np.ndarray:
+        """The reference implementation of the checks (the kernel must agree with it)."""
         q, dq, b, tmp = meas.q, meas.dq, self._b, self._tmp
 
         # e-stop
@@ -274,7 +502,9 @@ class Supervisor:
             j = self._first_joint(b)
             self._fire(Trip.COMMAND_NAN, j, float(tau_cmd[j]), 0.0)
 
-        # transitions
+        return self._transition(cycle, t, q, dq, tau_cmd, finite)
+
+    def _transition(self, cycle, t, q, dq, tau_cmd, finite) -> np.ndarray:
         if self._first is not None:
             to_off = any((self.fired >> int(r)) & 1 for r in UNTRUSTED)
             if self.state == SafetyState.OK:
@@ -298,6 +528,11 @@ class Supervisor:
                                      float(value), float(limit), state.name.lower()))
 
     def _output(self, q, dq, tau_cmd, finite: bool) -> np.ndarray:
+        if self.fast:
+            self.sat_mask, self.soft_mask = _output_kernel(
+                int(self.state), q, dq, tau_cmd, finite, self.tau_max, self.q_min, self.q_max, self.zone,
+                self.k_wall, self.b_wall, self.D, self.safe_tau, self._tau)
+            return self._tau
         tau, tmp = self._tau, self._tmp
         self.sat_mask = 0
         self.soft_mask = 0
