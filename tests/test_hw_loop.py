@@ -199,3 +199,36 @@ def test_sim_backend_holds_its_period_for_two_seconds(tmp_path):
     g = d[d.phase == "gait"]
     err = np.abs(g[columns("q")].to_numpy() - g[columns("qd")].to_numpy()).max(axis=0)
     print("largest tracking error per joint [deg]:", dict(zip(JOINTS, np.degrees(err).round(2))))
+
+
+def _start_run(tmp_path, **popen):
+    proc = subprocess.Popen([sys.executable, "-m", "exowalk", "run", "--backend", "mock", "--no-realtime",
+                             "--out", str(tmp_path)], stderr=subprocess.PIPE, text=True, **popen)
+    log = tmp_path / "log.csv"
+    t0 = time.time()
+    while not (log.exists() and log.stat().st_size > 20000):
+        assert proc.poll() is None and time.time() - t0 < 60
+        time.sleep(0.02)
+    return proc
+
+
+@pytest.mark.parametrize("how", ["key", "SIGUSR1"])
+def test_estop_by_key_and_by_signal(tmp_path, how):
+    if how == "key":
+        import pty
+
+        master, slave = pty.openpty()
+        proc = _start_run(tmp_path, stdin=slave)
+        time.sleep(0.2)  # the key reader polls every 0.1 s
+        os.write(master, b"e")
+    else:
+        proc = _start_run(tmp_path, stdin=subprocess.DEVNULL)
+        proc.send_signal(signal.SIGUSR1)
+    _, err = proc.communicate(timeout=30)
+    if how == "key":
+        os.close(master)
+        os.close(slave)
+    assert proc.returncode == 3, err  # the run ended in a safety trip
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["trip"]["reason"] == "estop"
+    assert [e["state"] for e in timing["events"]] == ["damping", "off"]

@@ -125,6 +125,9 @@ class EthercatBus:
         self.master = m
         try:
             found = m.config_init()
+            if found <= 0:
+                raise ExowalkError("hardware.ethercat.ifname",
+                                   f"no EtherCAT slave answers on {self.ec.ifname!r} (is the segment wired and powered?)")
             if found <= max(self.ec.slaves):
                 raise ExowalkError("hardware.ethercat.slaves",
                                    f"found {found} EtherCAT slave(s) on {self.ec.ifname}, need position {max(self.ec.slaves)}")
