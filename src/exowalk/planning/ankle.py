@@ -16,6 +16,7 @@ foot line ``+-hip_spacing/2``; ``z`` of the ankle joint is ``ankle_height + z_f`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -34,10 +35,17 @@ class SwingShape:
 
 
 def swing_shape(step: StepConfig, duration: float) -> SwingShape:
-    f = duration / step.T_S
-    tX, tZ = step.t_X * f, step.t_Z * f
+    """The swing of ``step`` compressed into ``duration`` (cached: splines are immutable)."""
+    return _swing_shape(float(step.T_S), float(step.t_X), float(step.t_Z), float(step.h_f),
+                        float(duration))
+
+
+@lru_cache(maxsize=64)
+def _swing_shape(T_S: float, t_X: float, t_Z: float, h_f: float, duration: float) -> SwingShape:
+    f = duration / T_S
+    tX, tZ = t_X * f, t_Z * f
     x = CubicSpline([0.0, tX, duration], [0.0, 0.5, 1.0], bc_type="clamped")
-    z = CubicSpline([0.0, tZ, duration], [0.0, step.h_f, 0.0], bc_type="clamped")
+    z = CubicSpline([0.0, tZ, duration], [0.0, h_f, 0.0], bc_type="clamped")
     return SwingShape(duration, x, z)
 
 
