@@ -168,3 +168,33 @@ def test_tracking_figures(tmp_path):
     assert names == ["fig7_pd.png", "fig8_pd.png", "fig9_pd.png", "fig10_pd.png"]
     for n in names:
         assert (tmp_path / n).stat().st_size > 1000
+
+
+class _ClampingController:
+    """Asks for exactly the drive limit on lhp (as a controller that clamps itself would)."""
+
+    name = "clamp"
+
+    def __init__(self, limit):
+        self._tau = np.zeros(6)
+        self._limit = limit
+
+    def reset(self):
+        pass
+
+    def step(self, t, q, dq, ref):
+        self._tau[:] = 0.0
+        self._tau[0] = self._limit
+        return self._tau
+
+    def signals(self):
+        return {}
+
+
+def test_torque_at_the_limit_is_counted_even_when_the_controller_clamped_it():
+    cfg = config_from_dict({"plant": {"drive": {"torque_limit": [3.0] * 6}}})
+    log = simulate(cfg, _ClampingController(3.0), TRAJ, duration=0.2)
+    m = log.metrics()
+    assert m["joints"]["lhp"]["saturated_ticks"] == 0  # the plant never had to clip
+    assert m["joints"]["lhp"]["at_limit_ticks"] == len(log.t)
+    assert m["joints"]["lkp"]["at_limit_ticks"] == 0 and m["at_limit_ticks"] == len(log.t)

@@ -100,11 +100,9 @@ def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: st
                  f"RMSE per gait cycle, first -> last [deg]: {trend}; falling on {len(falling)} of 6",
                  verdict])
 
-    limit = m_arc.get("torque_limit_nm", {})
-    tau = {j: log[f"tau_{j}"].to_numpy() for j in JOINTS if f"tau_{j}" in log}
-    at_limit = sum(int(np.sum(np.abs(v) >= limit.get(j, np.inf) * (1 - 1e-9))) for j, v in tau.items())
-    share = at_limit / max(1, sum(len(v) for v in tau.values()))
-    tmax = ", ".join(f"{j} {np.max(np.abs(v)):.1f}" for j, v in tau.items())
+    at_limit = sum(m_arc["joints"][j].get("at_limit_ticks", 0) for j in JOINTS)
+    share = at_limit / max(1, len(log) * len(JOINTS))
+    tmax = ", ".join(f"{j} {m_arc['joints'][j].get('max_abs_tau_nm', float('nan')):.1f}" for j in JOINTS)
     rows.append(["IV-B (Fig. 10): the control input of each joint is bounded",
                  f"max |tau| [N m]: {tmax}; {at_limit} joint-ticks ({share:.1%}) at the drive limit",
                  "agrees" if at_limit == 0 else "bounded only by the drive's saturation"])

@@ -50,7 +50,8 @@ def simulate(
         tracking_sections(folder, controller)
     m = log.metrics()
     typer.echo(f"{controller}: {log.duration:.1f} s simulated in {log.wall_s:.2f} s "
-               f"({log.realtime_factor:.0f}x real time), {m['saturated_ticks']} saturated joint-ticks")
+               f"({log.realtime_factor:.0f}x real time), {m['saturated_ticks']} joint-ticks clipped by the drive, "
+               f"{m['at_limit_ticks']} at the torque limit")
     for j, v in m["joints"].items():
         typer.echo(f"  {j}: MAE {v['mae_deg']:.3f} deg  RMSE {v['rmse_deg']:.3f} deg")
     typer.echo(f"wrote {folder / 'log.csv'}, {folder / 'metrics.json'}")

@@ -64,6 +64,9 @@ class SimLog:
         joints = tracking_metrics(self.t, self.q, self.qd, self.joints, self.period, self.periodic_start)
         for i, j in enumerate(self.joints):
             joints[j]["saturated_ticks"] = int(self.saturated_ticks[i])
+            # Ticks whose applied torque sits at the drive limit, whoever clipped it (a
+            # controller that clamps its own output to the limit is never clipped by the plant).
+            joints[j]["at_limit_ticks"] = int(np.sum(np.abs(self.tau[:, i]) >= self.torque_limit[i] * (1 - 1e-12)))
             joints[j]["max_abs_tau_nm"] = float(np.max(np.abs(self.tau[:, i]))) if len(self.t) else 0.0
         return {
             "controller": self.controller,
@@ -73,6 +76,7 @@ class SimLog:
             "period_s": self.period,
             "periodic_start_s": self.periodic_start,
             "saturated_ticks": int(self.saturated_ticks.sum()),
+            "at_limit_ticks": int(sum(v["at_limit_ticks"] for v in joints.values())),
             "torque_limit_nm": {j: float(self.torque_limit[i]) for i, j in enumerate(self.joints)},
             **{k: v for k, v in self.meta.items()},
         }
