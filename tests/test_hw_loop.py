@@ -14,7 +14,7 @@ import pytest
 
 from exowalk.config import ExowalkConfig
 from exowalk.control.pd import PDController
-from exowalk.hardware.backends import open_backend, synthetic_trajectory
+from exowalk.hardware.backends import open_backend, reference_trajectory, synthetic_trajectory
 from exowalk.hardware.bus import MockBus
 from exowalk.hardware.log import read_log
 from exowalk.hardware.loop import RealtimeLoop, smoothstep
@@ -107,6 +107,10 @@ def test_overrun_policy_hold_skips_the_controller_for_one_cycle(tmp_path):
             super().__init__(*a)
             self.calls = 0
 
+        def reset(self):
+            super().reset()
+            self.calls = 0  # the loop's warm-up call is forgotten with the reset
+
         def step(self, t, q, dq, ref):
             self.calls += 1
             return super().step(t, q, dq, ref)
@@ -187,11 +191,11 @@ def test_sigterm_fades_and_exits_cleanly(tmp_path):
 def test_sim_backend_holds_its_period_for_two_seconds(tmp_path):
     """The MuJoCo plant in real time under PD: figures printed, not asserted."""
     cfg = _cfg(start_ramp=1.0)
-    traj = synthetic_trajectory(5.2)
+    traj, source = reference_trajectory(cfg)  # the planned gait (synthetic only without a planner)
     bus = open_backend("sim", cfg, q0=np.zeros(6))
     res, d, _ = _run(tmp_path, cfg, duration=2.0, bus=bus, traj=traj)
     lat = res.timing["lateness_us"]
-    print(f"\nsim backend, 2 s at 1 kHz, PD: lateness p50 {lat['p50']:.1f} us, p99 {lat['p99']:.1f} us, "
+    print(f"\nsim backend ({source} reference), 2 s at 1 kHz, PD: lateness p50 {lat['p50']:.1f} us, p99 {lat['p99']:.1f} us, "
           f"p99.9 {lat['p999']:.1f} us, max {lat['max']:.1f} us; compute p50 {res.timing['compute_us']['p50']:.1f} us; "
           f"overruns {res.timing['overruns']}; skipped {res.timing['skipped_ticks']}")
     assert res.safety == "ok", res.timing["events"]

@@ -331,6 +331,10 @@ class RealtimeLoop:
         perf = time.perf_counter_ns
         mono = time.monotonic_ns
         wall = time.time
+        # warm-up outside the clock: a first call may compile or allocate (then forget it)
+        bus.read(meas)
+        if np.isfinite(meas.q).all() and np.isfinite(meas.dq).all():
+            ctrl.step(0.0, meas.q, meas.dq, gait0)
         ctrl.reset()
         try:
             bus.enable()

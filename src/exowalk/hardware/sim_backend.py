@@ -37,6 +37,10 @@ class SimBus:
         self._zero = np.zeros(N_JOINTS)
 
     def open(self) -> None:
+        # one throwaway step: MuJoCo's first mj_step takes milliseconds, not the loop's first cycle
+        self.plant.reset(self.q0)
+        self.plant.apply(self._zero)
+        self.plant.advance()
         self.plant.reset(self.q0)
 
     def enable(self, timeout: float = 2.0) -> None:
