@@ -236,3 +236,23 @@ def test_estop_by_key_and_by_signal(tmp_path, how):
     timing = json.loads((tmp_path / "timing.json").read_text())
     assert timing["trip"]["reason"] == "estop"
     assert [e["state"] for e in timing["events"]] == ["damping", "off"]
+
+
+def test_a_controller_that_raises_is_a_safety_trip_not_a_crash(tmp_path):
+    cfg = _cfg()
+
+    class Boom(PDController):
+        def step(self, t, q, dq, ref):
+            if t > 0.1:
+                raise RuntimeError("boom")
+            return super().step(t, q, dq, ref)
+
+    traj = synthetic_trajectory(5.2)
+    bus = MockBus(q0=traj.q[0])
+    res = RealtimeLoop(cfg.hardware, bus, Boom(cfg.control.pd), traj, tmp_path, duration=2.0,
+                       install_signals=False).run()
+    assert res.trip == "command_nan" and res.safety == "off"
+    assert "boom" in res.timing["controller_error"]
+    ev = [json.loads(x) for x in (tmp_path / "events.jsonl").read_text().splitlines()]
+    assert ev[0]["reason"] == "controller_exception" and ev[1]["reason"] == "command_nan"
+    assert not bus.enabled and np.isfinite(bus.last_command).all()

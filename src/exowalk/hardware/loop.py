@@ -237,6 +237,7 @@ class RealtimeLoop:
         self.estop_key = estop_key
         self.hook = hook  # hook(loop, k) called each cycle before the bus read (tests inject faults)
         self.stop_request = False
+        self.controller_error = ""
         self._sigint_count = 0
         self.stop_reason = ""
 
@@ -327,6 +328,7 @@ class RealtimeLoop:
         qs_sent = False
         k = 0
         grid = 0
+        n_events = 0
         t_end = self.duration if self.duration is not None else math.inf
         perf = time.perf_counter_ns
         mono = time.monotonic_ns
@@ -385,7 +387,14 @@ class RealtimeLoop:
                     tau_cmd[:] = last_cmd
                     hold_next = False
                 else:
-                    tau_cmd[:] = ctrl.step(t_gait, meas.q, meas.dq, ref)
+                    try:
+                        tau_cmd[:] = ctrl.step(t_gait, meas.q, meas.dq, ref)
+                    except Exception as err:  # a crashing controller is a fault, not a crash of the loop
+                        tau_cmd[:] = np.nan  # -> COMMAND_NAN: the supervisor damps, then switches off
+                        if not self.controller_error:
+                            self.controller_error = f"{type(err).__name__}: {err}"
+                            log.event({"cycle": k, "t": t, "reason": "controller_exception",
+                                       "detail": self.controller_error, "wall_time": start_wall})
                     last_cmd[:] = tau_cmd
                 if phase == FADE:
                     f = 1.0 - smoothstep((t - fade_start) / fade_T)[0] if fade_T > 0 else 0.0
@@ -430,9 +439,10 @@ class RealtimeLoop:
                     row[ctc:ctc + n] = tau_cmd
                     row[ct:ct + n] = tau
                     log.commit()
-                if len(sup.events) > len(log._events):
-                    for ev in sup.events[len(log._events):]:
+                if len(sup.events) > n_events:
+                    for ev in sup.events[n_events:]:
                         log.event(ev.__dict__ | {"wall_time": start_wall})
+                    n_events = len(sup.events)
                 lat_h.add(lateness)
                 cmp_h.add(compute)
                 # -- overruns
@@ -500,6 +510,7 @@ class RealtimeLoop:
             "trip": {"reason": sup.trip.name.lower(), "joint": JOINTS[sup.trip_joint] if sup.trip_joint >= 0 else "",
                      "value": sup.trip_value, "limit": sup.trip_limit},
             "events": [e.__dict__ for e in sup.events],
+            "controller_error": self.controller_error,
         }
         (self.out / "timing.json").write_text(json.dumps(timing, indent=2, default=float) + "\n")
         return LoopResult(timing, k, self.stop_reason, sup.state.name.lower(), sup.trip.name.lower(),
