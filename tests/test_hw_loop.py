@@ -256,3 +256,21 @@ def test_a_controller_that_raises_is_a_safety_trip_not_a_crash(tmp_path):
     ev = [json.loads(x) for x in (tmp_path / "events.jsonl").read_text().splitlines()]
     assert ev[0]["reason"] == "controller_exception" and ev[1]["reason"] == "command_nan"
     assert not bus.enabled and np.isfinite(bus.last_command).all()
+
+
+def test_realtime_says_what_was_not_permitted(monkeypatch):
+    import exowalk.hardware.loop as L
+
+    def deny(*a, **k):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(L.os, "sched_setaffinity", deny)
+    monkeypatch.setattr(L.os, "sched_setscheduler", deny)
+    monkeypatch.setattr(L, "_libc", lambda: None)
+    rt = L.Realtime(True, None, 80)
+    rep = rt.apply()
+    rt.undo()
+    assert set(rep) == {"cpu_affinity", "sched_fifo", "mlockall", "timer_slack"}
+    assert all(v.startswith("not permitted") for v in rep.values()), rep
+    off = L.Realtime(False, None, 80).apply()
+    assert all(v.startswith("off") for v in off.values())
