@@ -216,7 +216,7 @@ def _start_run(tmp_path, **popen):
     return proc
 
 
-@pytest.mark.parametrize("how", ["key", "SIGUSR1"])
+@pytest.mark.parametrize("how", ["key", "SIGUSR1", "second SIGINT"])
 def test_estop_by_key_and_by_signal(tmp_path, how):
     if how == "key":
         import pty
@@ -225,9 +225,14 @@ def test_estop_by_key_and_by_signal(tmp_path, how):
         proc = _start_run(tmp_path, stdin=slave)
         time.sleep(0.2)  # the key reader polls every 0.1 s
         os.write(master, b"e")
-    else:
+    elif how == "SIGUSR1":
         proc = _start_run(tmp_path, stdin=subprocess.DEVNULL)
         proc.send_signal(signal.SIGUSR1)
+    else:  # the first SIGINT starts the fade, the second is an e-stop
+        proc = _start_run(tmp_path, stdin=subprocess.DEVNULL)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     if how == "key":
         os.close(master)

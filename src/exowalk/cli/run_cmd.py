@@ -17,7 +17,7 @@ def run(
     out: OutOpt,
     backend: Annotated[str, typer.Option("--backend", help="sim | mock | canopen | ethercat")] = "sim",
     duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Run this long [s], then fade out; default: until Ctrl-C.")
+        Optional[float], typer.Option("--duration", help="Run this many seconds (ramp included), then fade out; default: until Ctrl-C.")
     ] = None,
     controller: Annotated[str, typer.Option("--controller", help="Controller name (pd, arc ...).")] = "pd",
     config: ConfigOpt = None,

@@ -472,7 +472,7 @@ class RealtimeLoop:
                     grid += miss
                     deadline += miss * P
                 # -- end of the run
-                if phase == DONE or sup.state == SafetyState.OFF:
+                if (phase == DONE and sup.state != SafetyState.DAMPING) or sup.state == SafetyState.OFF:
                     done_cycles += 1
                     if done_cycles > 10:
                         if sup.state == SafetyState.OFF and not self.stop_reason:
