@@ -336,3 +336,13 @@ def test_the_drive_faults_by_itself_when_sync_stops(no_thread_leak):
         assert st.fault.all() and (st.error_code == 0x8700).all()
     finally:
         bus.close()
+
+
+def test_no_drive_on_the_bus_is_one_clear_error(no_thread_leak):
+    hw = _hw()
+    hw.canopen.simulate_drives = False
+    bus = CanopenBus(hw)
+    with pytest.raises(ExowalkError) as e:
+        bus.open()
+    assert "node 1" in e.value.field and "SDO" in e.value.problem
+    assert bus.network is None  # disconnected

@@ -27,8 +27,8 @@ TPDO2, or split the joints over two buses; the paper's EtherCAT does not have th
 
 from __future__ import annotations
 
+import logging
 import struct
-import threading
 import time
 
 import numpy as np
@@ -38,6 +38,10 @@ from exowalk.errors import ExowalkError
 from exowalk.hardware import cia402 as c4
 from exowalk.hardware.bus import JointState
 from exowalk.joints import JOINTS, N_JOINTS
+
+# The libraries' own warnings (an aborted SDO ...) would print beside exowalk's one-line errors.
+for _name in ("canopen", "can"):
+    logging.getLogger(_name).addHandler(logging.NullHandler())
 
 RPDO1_MAP = [(c4.CONTROLWORD, 0, 16), (c4.TARGET_TORQUE, 0, 16), (c4.MODES_OF_OPERATION, 0, 8)]
 TPDO1_MAP = [(c4.STATUSWORD, 0, 16), (c4.POSITION_ACTUAL, 0, 32), (c4.TORQUE_ACTUAL, 0, 16)]
