@@ -91,6 +91,7 @@ class Realtime:
         self._affinity = None
         self._sched = None
         self._locked = False
+        self._moved: list[int] = []
 
     def apply(self, helpers: list[int] | None = None, writer: int | None = None) -> dict[str, str]:
         """Set up the calling thread; move the other threads (``helpers``: native ids, default all) off its CPU."""
@@ -116,6 +117,7 @@ class Realtime:
                 for tid in helpers:
                     try:
                         os.sched_setaffinity(tid, others)
+                        self._moved.append(tid)
                     except OSError:
                         pass
         except (OSError, AttributeError) as err:
@@ -163,10 +165,11 @@ class Realtime:
             except OSError:
                 pass
         if self._affinity is not None:
-            try:
-                os.sched_setaffinity(0, self._affinity)
-            except OSError:
-                pass
+            for tid in [0] + self._moved:
+                try:
+                    os.sched_setaffinity(tid, self._affinity)
+                except OSError:
+                    pass  # a thread that has ended
 
 
 # -- statistics -------------------------------------------------------------------------------
