@@ -394,3 +394,27 @@ def test_soft_limits_push_back_and_damp_only_inside_the_zone():
     f.sup.reset()
     assert f.step(tau_cmd=zero)[j] == pytest.approx(s.soft_stiffness * pen + s.soft_damping * 0.4)
     assert f.sup.state == SafetyState.OK
+
+
+def test_held_samples_are_not_counted_as_a_stuck_encoder():
+    f = Feeder()
+    f.run_nominal(20)
+    n = f.cfg.safety.stuck_cycles
+    f.nominal(f.k)
+    q = f.meas.q.copy()
+    fresh_count = 0
+    for i in range(2 * n):
+        fresh = i % 2 == 0  # every other sample is a held one (never stale_cycles in a row)
+        f.ref.dq[:] = 0.5
+        f.ref.q[:] = q + 0.0002 * i
+        f.meas.q[:] = q + 0.0002 * i
+        f.meas.q[0] = q[0]
+        f.meas.fresh[:] = True
+        f.meas.fresh[0] = fresh
+        fresh_count += fresh
+        tau = f.step()
+        if fresh_count < n:
+            assert f.sup.fired == 0, i
+        else:
+            break
+    check_trip(f, tau, Trip.ENCODER_STUCK, 0)

@@ -37,7 +37,7 @@ DRIVE_LOST         a drive is not heard from (heartbeat)                        
 STALE_DATA         no fresh sample for ``stale_cycles`` cycles in a row              OFF
 SENSOR_NAN         q or dq is NaN or infinite                                        OFF
 ENCODER_JUMP       ``|q_k - q_(k-1)| > jump_limit``                                  OFF
-ENCODER_STUCK      q bit-identical ``stuck_cycles`` cycles while ``|dq_ref| > stuck_speed``  OFF
+ENCODER_STUCK      q bit-identical ``stuck_cycles`` fresh samples while ``|dq_ref| > stuck_speed``  OFF
 POSITION_LIMIT     q outside ``[q_min, q_max]``                                      DAMPING
 VELOCITY_LIMIT     ``|dq| > velocity_limit``                                         DAMPING
 TRACKING_ERROR     ``|q - q_ref| > tracking_error_limit``                            DAMPING
@@ -193,10 +193,11 @@ def _check_kernel(q, dq, fresh, fault, alive, enabled, error_code, ref_q, ref_dq
             if jj < 0 and d > scal[S_JUMP] and fresh[j]:
                 jj = j
                 dj = d
-            if d == 0.0 and abs(ref_dq[j]) > scal[S_STUCKV]:
-                stuck[j] += 1
-            else:
-                stuck[j] = 0
+            if fresh[j]:  # a held (stale) sample is not a stuck encoder
+                if d == 0.0 and abs(ref_dq[j]) > scal[S_STUCKV]:
+                    stuck[j] += 1
+                else:
+                    stuck[j] = 0
             if jst < 0 and stuck[j] >= scal[S_STUCKN]:
                 jst = j
             q_prev[j] = q[j]
@@ -468,8 +469,9 @@ class Supervisor:
             np.equal(tmp, 0.0, out=b)
             np.abs(ref.dq, out=self._tmp2)
             b &= self._tmp2 > self.stuck_speed
-            self._stuck += 1
-            self._stuck[~b] = 0
+            fr = meas.fresh
+            self._stuck[fr & b] += 1  # a held (stale) sample is not a stuck encoder
+            self._stuck[fr & ~b] = 0
             np.greater_equal(self._stuck, self.stuck_cycles, out=b)
             if b.any():
                 j = self._first_joint(b)
