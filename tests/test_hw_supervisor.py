@@ -413,7 +413,7 @@ def test_held_samples_are_not_counted_as_a_stuck_encoder():
         f.meas.fresh[0] = fresh
         fresh_count += fresh
         tau = f.step()
-        if fresh_count < n:
+        if fresh_count <= n:  # the first fresh sample still differs from the one before it
             assert f.sup.fired == 0, i
         else:
             break
