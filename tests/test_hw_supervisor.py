@@ -403,7 +403,7 @@ def test_held_samples_are_not_counted_as_a_stuck_encoder():
     f.nominal(f.k)
     q = f.meas.q.copy()
     fresh_count = 0
-    for i in range(2 * n):
+    for i in range(2 * n + 4):
         fresh = i % 2 == 0  # every other sample is a held one (never stale_cycles in a row)
         f.ref.dq[:] = 0.5
         f.ref.q[:] = q + 0.0002 * i
