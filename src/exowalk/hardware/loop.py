@@ -336,12 +336,15 @@ class RealtimeLoop:
         perf = time.perf_counter_ns
         mono = time.monotonic_ns
         wall = time.time
-        # warm-up outside the clock: a first call may compile or allocate (then forget it)
-        bus.read(meas)
-        if np.isfinite(meas.q).all() and np.isfinite(meas.dq).all():
-            ctrl.step(0.0, meas.q, meas.dq, gait0)
-        ctrl.reset()
         try:
+            # warm-up outside the clock: a first call may compile or allocate (then forget it)
+            bus.read(meas)
+            if np.isfinite(meas.q).all() and np.isfinite(meas.dq).all():
+                try:
+                    ctrl.step(0.0, meas.q, meas.dq, gait0)
+                except Exception:
+                    pass  # the loop's own call will meet it again and trip COMMAND_NAN
+            ctrl.reset()
             bus.enable()
             sup.armed = True
             t0 = mono() + 2 * P
@@ -492,6 +495,8 @@ class RealtimeLoop:
                 bus.disable()
             finally:
                 key_stop.set()
+                if key_thread is not None:
+                    key_thread.join(0.5)  # it restores the terminal
                 for s, h in old_handlers.items():
                     signal.signal(s, h)
                 log.close()
