@@ -418,3 +418,22 @@ def test_held_samples_are_not_counted_as_a_stuck_encoder():
         else:
             break
     check_trip(f, tau, Trip.ENCODER_STUCK, 0)
+
+
+def test_check_reference_refuses_what_the_supervisor_would_stop():
+    from exowalk.errors import ExowalkError
+    from exowalk.hardware.supervisor import check_reference
+
+    cfg = HardwareConfig()
+    traj = synthetic_trajectory(5.2)
+    assert check_reference(traj, cfg) == []
+    fast = synthetic_trajectory(0.5)  # ten times faster: hips beyond 90 % of 3 rad/s
+    with pytest.raises(ExowalkError) as e:
+        check_reference(fast, cfg)
+    assert e.value.field == "hardware.safety.velocity_limit" and "lhp" in e.value.problem
+    cfg.safety.q_max[1] = math.radians(44.0)  # the synthetic knee goes to 45 deg
+    with pytest.raises(ExowalkError) as e:
+        check_reference(traj, cfg)
+    assert "lkp" in e.value.problem
+    cfg.safety.q_max[1] = math.radians(48.0)  # inside the limit, in the soft zone: a warning
+    assert any("lkp" in w for w in check_reference(traj, cfg))

@@ -34,6 +34,7 @@ def run(
     Writes log.csv (one row per cycle), events.jsonl (safety trips) and timing.json
     (lateness percentiles, overruns, what real-time features were granted) into --out.
     SIGINT/SIGTERM fade the torque out and stop; a second SIGINT or SIGUSR1 is an e-stop.
+    Exit status 0 after a normal stop, 3 when the run ended in a safety trip.
     """
     from exowalk.control.registry import make_controller
     from exowalk.errors import ExowalkError
@@ -72,6 +73,8 @@ def run(
         f"overruns {tm['overruns']}; safety {res.safety} ({res.trip}); {res.stop_reason}",
         file=sys.stderr,
     )
+    for w in tm.get("warnings", []):
+        print(f"exowalk: warning: {w}", file=sys.stderr)
     for k, v in tm["realtime"].items():
         if v.startswith("not permitted"):
             print(f"exowalk: note: {k} {v}", file=sys.stderr)

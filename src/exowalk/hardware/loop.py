@@ -284,7 +284,7 @@ class RealtimeLoop:
     # -- the run ----------------------------------------------------------------------------
     def run(self) -> LoopResult:
         cfg, bus, sup, ctrl = self.cfg, self.bus, self.sup, self.controller
-        check_reference(self.traj, cfg)
+        warnings = check_reference(self.traj, cfg)
         self.out.mkdir(parents=True, exist_ok=True)
         period = cfg.period
         P = int(round(period * 1e9))
@@ -519,6 +519,7 @@ class RealtimeLoop:
                      "value": sup.trip_value, "limit": sup.trip_limit},
             "events": [e.__dict__ for e in sup.events],
             "controller_error": self.controller_error,
+            "warnings": warnings,
         }
         (self.out / "timing.json").write_text(json.dumps(timing, indent=2, default=float) + "\n")
         return LoopResult(timing, k, self.stop_reason, sup.state.name.lower(), sup.trip.name.lower(),

@@ -581,21 +581,22 @@ _BITS = 1 << np.arange(N_JOINTS)
 REFERENCE_HEADROOM = 0.9
 
 
-def check_reference(traj, cfg: HardwareConfig) -> None:
-    """Refuse a reference the supervisor would stop: outside the position limits (or their soft
-    zones), or faster than ``REFERENCE_HEADROOM`` of the velocity limit, on any joint."""
+def check_reference(traj, cfg: HardwareConfig) -> list[str]:
+    """Refuse a reference the supervisor would stop: outside the position limits, or faster than
+    ``REFERENCE_HEADROOM`` of the velocity limit, on any joint. Returns warnings for a reference
+    that enters a soft-limit zone (the wall then pushes against the controller there)."""
     from exowalk.errors import ExowalkError
 
     s = cfg.safety
     lo, hi = traj.q.min(axis=0), traj.q.max(axis=0)
     vpk = np.abs(traj.dq).max(axis=0)
+    warnings = []
     for j, name in enumerate(JOINTS):
-        if lo[j] < s.q_min[j] + s.soft_zone or hi[j] > s.q_max[j] - s.soft_zone:
+        if lo[j] < s.q_min[j] or hi[j] > s.q_max[j]:
             raise ExowalkError(
                 "hardware.safety.q_min/q_max",
                 f"the reference moves {name} over [{np.degrees(lo[j]):.1f}, {np.degrees(hi[j]):.1f}] deg, "
-                f"beyond the limits less the soft zone [{np.degrees(s.q_min[j] + s.soft_zone):.1f}, "
-                f"{np.degrees(s.q_max[j] - s.soft_zone):.1f}] deg",
+                f"beyond its limits [{np.degrees(s.q_min[j]):.1f}, {np.degrees(s.q_max[j]):.1f}] deg",
             )
         if vpk[j] > REFERENCE_HEADROOM * s.velocity_limit[j]:
             raise ExowalkError(
@@ -603,7 +604,10 @@ def check_reference(traj, cfg: HardwareConfig) -> None:
                 f"the reference moves {name} at up to {vpk[j]:.2f} rad/s, more than "
                 f"{REFERENCE_HEADROOM:.0%} of its limit {s.velocity_limit[j]:g} rad/s",
             )
-
+        if lo[j] < s.q_min[j] + s.soft_zone or hi[j] > s.q_max[j] - s.soft_zone:
+            warnings.append(f"the reference enters the soft-limit zone of {name} "
+                            f"([{np.degrees(lo[j]):.1f}, {np.degrees(hi[j]):.1f}] deg)")
+    return warnings
 
 def names_of_mask(mask: int) -> list[str]:
     return [j for i, j in enumerate(JOINTS) if mask >> i & 1]
