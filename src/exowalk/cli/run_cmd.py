@@ -15,7 +15,9 @@ from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
 @app.command("run")
 def run(
     out: OutOpt,
-    backend: Annotated[str, typer.Option("--backend", help="sim | mock | canopen | ethercat")] = "sim",
+    backend: Annotated[
+        Optional[str], typer.Option("--backend", help="sim | mock | canopen | ethercat (default: hardware.backend, sim)")
+    ] = None,
     duration: Annotated[
         Optional[float], typer.Option("--duration", help="Run this many seconds (ramp included), then fade out; default: until Ctrl-C.")
     ] = None,
@@ -41,11 +43,12 @@ def run(
     from exowalk.hardware.backends import BACKENDS, open_backend, reference_trajectory, standing_pose
     from exowalk.hardware.loop import RealtimeLoop
 
-    if backend not in BACKENDS:
+    if backend is not None and backend not in BACKENDS:
         raise ExowalkError("--backend", f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
     if duration is not None and not (duration > 0 and duration < float("inf")):
         raise ExowalkError("--duration", f"must be a positive number of seconds, got {duration}")
     cfg = get_config(config)
+    backend = backend or cfg.hardware.backend
     if abs(cfg.hardware.period * cfg.control.rate_hz - 1.0) > 1e-9:
         raise ExowalkError(
             "hardware.period",

@@ -153,6 +153,9 @@ class SafetyConfig(StrictModel):
 
 class HardwareConfig(StrictModel):
     period: PositiveFloat = Field(0.001, description="loop period [s]")
+    backend: Literal["sim", "mock", "canopen", "ethercat"] = Field(
+        "sim", description="joint bus of `exowalk run` (its --backend overrides it)"
+    )
     overrun_policy: Literal["count", "hold", "fade", "stop"] = Field(
         "hold",
         description="after an overrun: count it; hold the last torque for one cycle; fade out; stop (trip)",
