@@ -279,3 +279,17 @@ def test_realtime_says_what_was_not_permitted(monkeypatch):
     assert all(v.startswith("not permitted") for v in rep.values()), rep
     off = L.Realtime(False, None, 80).apply()
     assert all(v.startswith("off") for v in off.values())
+
+
+def test_the_start_ramp_stretches_for_a_far_start_pose(tmp_path):
+    cfg = _cfg(start_ramp=0.1)
+    traj = synthetic_trajectory(5.2)
+    far = traj.q[0] - 0.5  # half a radian away on every joint
+    res = RealtimeLoop(cfg.hardware, MockBus(q0=far, inertia=0.1, damping=2.0), PDController(cfg.control.pd),
+                       traj, tmp_path, duration=0.3, install_signals=False).run()
+    v = np.array(cfg.hardware.safety.velocity_limit)
+    expect = max(0.1, float(np.max(1.875 * 0.5 / (0.5 * v))))
+    assert res.timing["start_ramp_s"] == pytest.approx(expect)
+    d = read_log(tmp_path / "log.csv")
+    ramp = d[d.phase != "gait"]
+    assert (ramp[columns("dqd")].abs().to_numpy() <= 0.5 * v + 1e-9).all()

@@ -17,10 +17,11 @@ policy acts:
 Whatever the policy, more than ``max_consecutive_overruns`` overruns in a row trip the
 supervisor.
 
-Phases (column ``phase``): ``ramp`` -- for ``start_ramp`` seconds the reference goes from the
-pose measured at the first cycle to the gait's first pose along the quintic
-``s = 10 u^3 - 15 u^4 + 6 u^5`` (zero velocity and acceleration at both ends), the gait clock
-held at 0; ``gait`` -- the planned trajectory, gait time ``t - start_ramp``; ``fade`` -- the
+Phases (column ``phase``): ``ramp`` -- for ``start_ramp`` seconds (longer if needed, so that
+its peak speed ``1.875 |delta_j| / T`` is at most half of each joint's velocity limit) the
+reference goes from the pose measured at the first cycle to the gait's first pose along the
+quintic ``s = 10 u^3 - 15 u^4 + 6 u^5`` (zero velocity and acceleration at both ends), the
+gait clock held at 0; ``gait`` -- the planned trajectory, gait time ``t - start_ramp``; ``fade`` -- the
 controller's torque scaled by ``1 - s(u)`` over ``stop_fade`` seconds (on the end of
 ``duration``, SIGINT/SIGTERM, a ``q`` key or the ``fade`` overrun policy); ``done``.
 A second SIGINT, SIGUSR1 or the space/``e`` key is an e-stop.
@@ -205,6 +206,9 @@ class Histogram:
                 "p99": 1e6 * self.quantile(0.99), "p999": 1e6 * self.quantile(0.999), "max": 1e6 * self.max}
 
 
+RAMP_PEAK = 1.875  # max ds/du of the quintic: the ramp's peak speed is RAMP_PEAK |delta| / T
+
+
 def smoothstep(u: float) -> tuple[float, float, float]:
     """Quintic s(u) = 10u^3 - 15u^4 + 6u^5 and its first two derivatives, u clipped to [0, 1]."""
     u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
@@ -290,6 +294,8 @@ class RealtimeLoop:
         P = int(round(period * 1e9))
         spin = int(cfg.spin * 1e9)
         ramp_T, fade_T = cfg.start_ramp, cfg.stop_fade
+        v_lim = np.array(cfg.safety.velocity_limit)
+        self.ramp_time = ramp_T
         log = CycleLog(self.out / "log.csv", LOG_COLUMNS, formats=LOG_FORMATS, names=LOG_NAMES,
                        capacity=cfg.log_buffer, flush=cfg.log_flush, events_path=self.out / "events.jsonl")
         ix = log.index
@@ -368,6 +374,9 @@ class RealtimeLoop:
                 if k == 0:
                     q0[:] = meas.q if np.isfinite(meas.q).all() else gait0.q
                     np.subtract(gait0.q, q0, out=delta)
+                    if ramp_T > 0:  # long enough that the ramp needs at most half of each velocity limit
+                        ramp_T = max(ramp_T, float(np.max(RAMP_PEAK * np.abs(delta) / (0.5 * v_lim))))
+                        self.ramp_time = ramp_T
                 # -- phase and reference
                 if phase != DONE and phase != FADE:
                     if self.stop_request or t >= t_end:
@@ -520,6 +529,7 @@ class RealtimeLoop:
             "events": [e.__dict__ for e in sup.events],
             "controller_error": self.controller_error,
             "warnings": warnings,
+            "start_ramp_s": self.ramp_time,
         }
         (self.out / "timing.json").write_text(json.dumps(timing, indent=2, default=float) + "\n")
         return LoopResult(timing, k, self.stop_reason, sup.state.name.lower(), sup.trip.name.lower(),
