@@ -27,3 +27,19 @@ def out_dir(path: Path) -> Path:
     except OSError as err:
         raise ExowalkError("--out", f"cannot create {path}: {err.strerror}") from None
     return path
+
+
+DurationOpt = Annotated[
+    Optional[float],
+    typer.Option("--duration", help="Seconds to simulate (default: gait.duration).", show_default=False),
+]
+SeedOpt = Annotated[
+    Optional[int], typer.Option("--seed", help="Seed of D_d (default: plant.seed).", show_default=False)
+]
+
+
+def check_duration(duration: float | None) -> float | None:
+    """A ``--duration`` must be a positive, finite number of seconds (or absent)."""
+    if duration is not None and not (0.0 < duration < float("inf")):
+        raise ExowalkError("--duration", f"must be a positive, finite number of seconds, got {duration}")
+    return duration

@@ -14,7 +14,8 @@ from typing import Annotated, Optional
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
+from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config,
+                                out_dir)
 from exowalk.errors import ExowalkError
 
 DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc")
@@ -77,10 +78,8 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
 @app.command("compare")
 def compare(
     out: OutOpt,
-    duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Seconds to simulate (default: gait.duration).")
-    ] = None,
-    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d (default: plant.seed).")] = None,
+    duration: DurationOpt = None,
+    seed: SeedOpt = None,
     controllers: Annotated[
         Optional[str], typer.Option("--controllers", help="Comma-separated names (default: all).")
     ] = None,
@@ -90,8 +89,7 @@ def compare(
 ) -> None:
     """Run PD and every ARC variant on the same plant and compare MAE/RMSE per joint (Fig. 16)."""
     cfg = get_config(config)
-    if duration is not None and not (duration > 0):
-        raise ExowalkError("--duration", f"must be > 0 s, got {duration}")
+    check_duration(duration)
     names_ = DEFAULT_CONTROLLERS if controllers is None else tuple(
         c.strip() for c in controllers.split(",") if c.strip())
     if not names_:

@@ -9,22 +9,17 @@ run's numbers.
 from __future__ import annotations
 
 import time
-from typing import Annotated, Optional
-
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
-from exowalk.errors import ExowalkError
+from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config, out_dir
 
 
 @app.command("reproduce")
 def reproduce(
     out: OutOpt,
-    duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Seconds to simulate (default: gait.duration).")
-    ] = None,
-    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d (default: plant.seed).")] = None,
+    duration: DurationOpt = None,
+    seed: SeedOpt = None,
     config: ConfigOpt = None,
 ) -> None:
     """Plan, simulate PD and every ARC variant, compare, and write report.html."""
@@ -38,8 +33,7 @@ def reproduce(
     from exowalk.config import config_to_toml
     from exowalk.planning import plan_gait, write_plan
 
-    if duration is not None and not (duration > 0):
-        raise ExowalkError("--duration", f"must be > 0 s, got {duration}")
+    check_duration(duration)
     cfg = get_config(config)
     folder = out_dir(out)
     t0 = time.perf_counter()

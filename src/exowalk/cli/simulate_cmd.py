@@ -7,40 +7,28 @@ from typing import Annotated, Optional
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
-from exowalk.errors import ExowalkError
-
-
-def planned_trajectory(cfg):
-    """The planner's periodic JointTrajectory for ``cfg`` (``exowalk.planning.plan_gait``)."""
-    try:
-        from exowalk.planning import plan_gait
-    except ImportError:
-        raise ExowalkError("planning", "the gait planner (exowalk.planning.plan_gait) is not available") from None
-    return plan_gait(cfg).trajectory
+from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config, out_dir
 
 
 @app.command("simulate")
 def simulate(
     out: OutOpt,
-    controller: Annotated[str, typer.Option("--controller", help="pd, arc, arc-partial, arc-noobserver, rbf ...")] = "pd",
-    duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Seconds to simulate [default: gait.duration].")
-    ] = None,
-    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of D_d [default: plant.seed].")] = None,
+    controller: Annotated[str, typer.Option("--controller", help="pd, arc, arc-partial, arc-noobserver, rbf, arc-rlc.")] = "pd",
+    duration: DurationOpt = None,
+    seed: SeedOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,
     config: ConfigOpt = None,
 ) -> None:
     """Track the planned gait with a controller on the simulated exoskeleton + wearer."""
     from exowalk.control.registry import make_controller
+    from exowalk.planning import plan_gait
     from exowalk.sim.log import write_log
     from exowalk.sim.loop import simulate as run
 
     cfg = get_config(config)
-    if duration is not None and not (duration > 0):
-        raise ExowalkError("--duration", f"must be > 0 s, got {duration}")
+    check_duration(duration)
     folder = out_dir(out)
-    traj = planned_trajectory(cfg)
+    traj = plan_gait(cfg).trajectory
     ctrl = make_controller(controller, cfg, traj)
     log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True)
     write_log(log, folder)
