@@ -100,5 +100,11 @@ class ARCConfig(StrictModel):
 
 class ControlConfig(StrictModel):
     rate_hz: float = Field(1000.0, gt=0, description="controller rate [Hz] (1 ms in the paper)")
+    output_scale: float = Field(
+        1.0, gt=0, allow_inf_nan=False,
+        description="joint torque [N m] per unit of controller output. 1: the controllers' tau is "
+        "the joint torque (the default). ratio x efficiency (128 for the default drive) reads the "
+        "paper's tau as a motor-side torque (see docs/interpretation.md, 'An experiment on units')",
+    )
     pd: PDConfig = Field(default_factory=PDConfig)
     arc: ARCConfig = Field(default_factory=ARCConfig)

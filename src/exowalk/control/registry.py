@@ -32,7 +32,12 @@ def make_controller(name: str, cfg: ExowalkConfig, trajectory: JointTrajectory) 
         factory = _FACTORIES[name]
     except KeyError:
         raise ExowalkError("--controller", f"unknown controller {name!r}; known: {', '.join(_FACTORIES)}") from None
-    return factory(cfg, trajectory)
+    ctrl = factory(cfg, trajectory)
+    if cfg.control.output_scale != 1.0:
+        from exowalk.control.scaled import ScaledOutput
+
+        ctrl = ScaledOutput(ctrl, cfg.control.output_scale)
+    return ctrl
 
 
 def _pd(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:

@@ -54,6 +54,8 @@ def make_arc_variant(name: str, cfg, trajectory):
 
     arc = cfg.control.arc
     lim = arc.torque_limit if arc.torque_limit is not None else plant_torque_limit(cfg)
+    if arc.torque_limit is None and lim is not None:
+        lim = lim / cfg.control.output_scale  # the drive's limit in controller units
     return ARCController(
         arc,
         dt=1.0 / cfg.control.rate_hz,
