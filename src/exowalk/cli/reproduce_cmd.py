@@ -3,12 +3,15 @@
 Plans the gait (files and Figs. 5-6 at the top of ``--out``), runs every controller on the
 same simulated plant, disturbances, seed and reference (``--out/compare/<controller>/``), and
 writes ``report.html`` with the counterparts of Figs. 5-16 and the paper's claims beside this
-run's numbers.
+run's numbers; then (``--units-experiment``, on by default) the same comparison with every
+controller's output read as a motor-side torque (``--out/compare_motor_units/``).
 """
 
 from __future__ import annotations
 
 import time
+from typing import Annotated
+
 import typer
 
 from exowalk.cli import app
@@ -20,6 +23,9 @@ def reproduce(
     out: OutOpt,
     duration: DurationOpt = None,
     seed: SeedOpt = None,
+    units_experiment: Annotated[bool, typer.Option(
+        "--units-experiment/--no-units-experiment",
+        help="Also compare with the controllers' output read as motor-side torque.")] = True,
     config: ConfigOpt = None,
 ) -> None:
     """Plan, simulate PD and every ARC variant, compare, and write report.html."""
@@ -50,6 +56,22 @@ def reproduce(
     sections += learning_sections(cmp_dir / "arc", "arc", folder)
     sections += compare_sections(cmp_dir, folder)
     sections.insert(0, claims_section(folder, cmp_dir))
+    if units_experiment and cfg.control.output_scale == 1.0:
+        scale = cfg.plant.drive.ratio * cfg.plant.drive.efficiency
+        motor_cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"output_scale": scale})})
+        typer.echo(f"units experiment: controller output read as motor-side torque (x{scale:g})")
+        mot_dir = out_dir(folder / "compare_motor_units")
+        run_comparison(motor_cfg, mot_dir, DEFAULT_CONTROLLERS, duration, seed, figures=True,
+                       echo=typer.echo, logs="none")
+        for sec in compare_sections(mot_dir, folder):
+            sec.title = f"An experiment on units: the same comparison with joint torque = {scale:g} x tau"
+            sec.text.insert(0, (
+                "The paper's gains (M_d = 0.001 kg m^2, K_cd = 0.5 N m s/rad) fit a plant far lighter than "
+                "a leg in SI units. Here every controller's output is read as a motor-side torque "
+                f"(control.output_scale = ratio x efficiency = {scale:g}), everything else unchanged. "
+                "This is not the default (DESIGN.md keeps joint torques in N m); it makes PD a very stiff "
+                "position servo. See docs/interpretation.md."))
+            sections.append(sec)
     sections.append(Section("Configuration", text=[
         "The run used these parameters (the paper's values unless overridden); "
         "config.toml beside this report reproduces it with `exowalk reproduce --config config.toml`."]))
