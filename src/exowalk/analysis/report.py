@@ -32,6 +32,7 @@ class Section:
     text: list[str] = field(default_factory=list)  # paragraphs, plain text (escaped)
     figures: list[Figure] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
+    code: list[str] = field(default_factory=list)  # preformatted blocks (a config, a command)
 
 
 _CSS = """
@@ -43,6 +44,7 @@ table{border-collapse:collapse;margin:1em 0;font-size:.92em}
 td,th{border:1px solid #bbb;padding:.25em .6em;text-align:left}th{background:#eee}
 caption{caption-side:top;text-align:left;font-weight:600;padding:.3em 0}
 .meta{color:#666;font-size:.85em}
+pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.85em}
 """
 
 
@@ -69,6 +71,8 @@ def render(sections: list[Section], title: str, meta: str = "") -> str:
         out.append(f"<h2 id='s{i}'>{html.escape(s.title)}</h2>")
         for p in s.text:
             out.append(f"<p>{html.escape(p)}</p>")
+        for c in s.code:
+            out.append(f"<pre>{html.escape(c)}</pre>")
         for t in s.tables:
             out.append(f"<table><caption>{html.escape(t.caption)}</caption><tr>")
             out.extend(f"<th>{html.escape(h)}</th>" for h in t.header)

@@ -43,7 +43,8 @@ def reproduce(
     cfg = get_config(config)
     folder = out_dir(out)
     t0 = time.perf_counter()
-    (folder / "config.toml").write_text(config_to_toml(cfg))
+    config_toml = config_to_toml(cfg)
+    (folder / "config.toml").write_text(config_toml)
     plan = plan_gait(cfg)
     write_plan(plan, folder)
     typer.echo(f"planned {plan.meta['duration_s']:g} s of walking, period {plan.meta['period_s']:g} s")
@@ -74,7 +75,8 @@ def reproduce(
             sections.append(sec)
     sections.append(Section("Configuration", text=[
         "The run used these parameters (the paper's values unless overridden); "
-        "config.toml beside this report reproduces it with `exowalk reproduce --config config.toml`."]))
+        "config.toml beside this report reproduces it with `exowalk reproduce --config config.toml`."],
+        code=[config_toml]))
     meta = (f"seed {seed if seed is not None else cfg.plant.seed}, "
             f"{duration if duration is not None else cfg.gait.duration:g} s per controller, "
             f"wall time {time.perf_counter() - t0:.0f} s")
