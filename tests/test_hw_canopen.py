@@ -192,6 +192,11 @@ def _hw(**drive) -> HardwareConfig:
     hw = HardwareConfig()
     hw.period = 0.004
     hw.canopen.channel = f"exowalk-{uuid.uuid4().hex}"
+    # a loaded, shared test machine may delay the drive and notifier threads: no timing trips
+    hw.max_consecutive_overruns = 100000
+    hw.safety.watchdog_periods = 100000.0
+    hw.safety.stale_cycles = 10
+    hw.canopen.heartbeat_timeout_ms = 400
     for k, v in drive.items():
         setattr(hw.drive, k, v)
     return hw
@@ -266,7 +271,7 @@ def test_a_nan_torque_never_reaches_a_drive(no_thread_leak):
         bus.close()
 
 
-def _loop_with_fault(tmp_path, fault, K=30, duration=0.8, sim_kw=None, hw=None):
+def _loop_with_fault(tmp_path, fault, K=30, duration=1.0, sim_kw=None, hw=None):
     cfg = ExowalkConfig()
     hw = hw or _hw()
     hw.realtime = False

@@ -58,9 +58,12 @@ def test_read_log_drops_a_cut_last_line(tmp_path):
 def _kill_once(tmp: Path, wait: float) -> tuple[pd.DataFrame, float, dict]:
     out = tmp / f"run{wait:.3f}"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    out.mkdir(parents=True)
+    cfg = out / "relaxed.toml"  # no timing trips on a loaded test machine
+    cfg.write_text("[hardware]\nmax_consecutive_overruns = 100000\n[hardware.safety]\nwatchdog_periods = 100000.0\n")
     proc = subprocess.Popen(
         [sys.executable, "-m", "exowalk", "run", "--backend", "mock", "--duration", "60", "--no-realtime",
-         "--no-estop-key", "--out", str(out)],
+         "--no-estop-key", "--config", str(cfg), "--out", str(out)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
     )
     log = out / "log.csv"

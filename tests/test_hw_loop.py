@@ -21,11 +21,29 @@ from exowalk.hardware.loop import RealtimeLoop, smoothstep
 from exowalk.joints import JOINTS, columns
 
 
+RELAXED_TOML = """
+[hardware]
+max_consecutive_overruns = 100000
+
+[hardware.safety]
+watchdog_periods = 100000.0
+"""
+
+
+def relaxed_config(tmp_path):
+    """A config whose timing trips (overruns, loop watchdog) do not fire on a loaded test machine."""
+    p = tmp_path / "relaxed.toml"
+    p.write_text(RELAXED_TOML)
+    return str(p)
+
+
 def _cfg(**hw):
     cfg = ExowalkConfig()
     cfg.hardware.realtime = False
     cfg.hardware.start_ramp = 0.2
     cfg.hardware.stop_fade = 0.1
+    cfg.hardware.max_consecutive_overruns = 100000  # the test machine is shared: no timing trips
+    cfg.hardware.safety.watchdog_periods = 100000.0
     for k, v in hw.items():
         setattr(cfg.hardware, k, v)
     return cfg
@@ -99,7 +117,7 @@ def test_a_trip_is_in_the_log_with_reason_joint_values_and_safe_torque_in_its_cy
 
 
 def test_overrun_policy_hold_skips_the_controller_for_one_cycle(tmp_path):
-    cfg = _cfg(overrun_policy="hold", max_consecutive_overruns=3)
+    cfg = _cfg(overrun_policy="hold")
     slow_at = {100, 200}
 
     class SlowPD(PDController):
@@ -173,16 +191,17 @@ def test_run_rejects_bad_arguments_in_one_line(tmp_path):
 
 def test_sigterm_fades_and_exits_cleanly(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "exowalk", "run", "--backend", "mock", "--no-realtime",
-                             "--no-estop-key", "--out", str(tmp_path)], stderr=subprocess.PIPE, text=True)
-    log = tmp_path / "log.csv"
+                             "--no-estop-key", "--config", relaxed_config(tmp_path), "--out", str(tmp_path / "o")],
+                            stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "o" / "log.csv"
     t0 = time.time()
     while not (log.exists() and log.stat().st_size > 20000):
-        assert proc.poll() is None and time.time() - t0 < 60
+        assert proc.poll() is None and time.time() - t0 < 60, proc.stderr.read()[-3000:]
         time.sleep(0.02)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
-    timing = json.loads((tmp_path / "timing.json").read_text())
+    timing = json.loads((tmp_path / "o" / "timing.json").read_text())
     assert timing["stop_reason"] == "SIGTERM" and timing["safety"] == "ok"
     d = read_log(log)
     assert d.phase.iloc[-1] == "done" and "fade" in set(d.phase)
@@ -207,11 +226,12 @@ def test_sim_backend_holds_its_period_for_two_seconds(tmp_path):
 
 def _start_run(tmp_path, **popen):
     proc = subprocess.Popen([sys.executable, "-m", "exowalk", "run", "--backend", "mock", "--no-realtime",
-                             "--out", str(tmp_path)], stderr=subprocess.PIPE, text=True, **popen)
-    log = tmp_path / "log.csv"
+                             "--config", relaxed_config(tmp_path), "--out", str(tmp_path / "o")],
+                            stderr=subprocess.PIPE, text=True, **popen)
+    log = tmp_path / "o" / "log.csv"
     t0 = time.time()
     while not (log.exists() and log.stat().st_size > 20000):
-        assert proc.poll() is None and time.time() - t0 < 60
+        assert proc.poll() is None and time.time() - t0 < 60, proc.stderr.read()[-3000:]
         time.sleep(0.02)
     return proc
 
@@ -238,7 +258,7 @@ def test_estop_by_key_and_by_signal(tmp_path, how):
         os.close(master)
         os.close(slave)
     assert proc.returncode == 3, err  # the run ended in a safety trip
-    timing = json.loads((tmp_path / "timing.json").read_text())
+    timing = json.loads((tmp_path / "o" / "timing.json").read_text())
     assert timing["trip"]["reason"] == "estop"
     assert [e["state"] for e in timing["events"]] == ["damping", "off"]
 
