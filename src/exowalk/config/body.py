@@ -28,3 +28,8 @@ class BodyConfig(StrictModel):
     )
     foot_length: PositiveFloat = Field(0.275, description="support-polygon length [m]")
     foot_width: PositiveFloat = Field(0.125, description="support-polygon width [m]")
+    hat_com_height: PositiveFloat | None = Field(
+        None,
+        description="head-arms-trunk COM above the hip axis [m], for the multibody ZMP check; "
+        "default: de Leva 1996 (0.370 m for 1.78 m, exowalk.model.upper_body)",
+    )
