@@ -1,6 +1,5 @@
 """The per-cycle log: complete, readable by pandas, and it survives kill -9."""
 
-import json
 import os
 import random
 import signal
