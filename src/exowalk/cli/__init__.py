@@ -27,6 +27,7 @@ from exowalk.cli import model_cmd, simulate_cmd  # noqa: E402,F401
 from exowalk.cli import plan_cmd  # noqa: E402,F401
 from exowalk.cli import compare_cmd  # noqa: E402,F401
 from exowalk.cli import reproduce_cmd  # noqa: E402,F401
+from exowalk.cli import sweep_cmd  # noqa: E402,F401
 
 
 def fail(msg: str) -> "typer.Exit":

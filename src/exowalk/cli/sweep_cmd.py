@@ -1,0 +1,120 @@
+"""``exowalk sweep``: a grid of parameter values x controllers, on a process pool (or Ray).
+
+Writes into ``--out DIR``: ``sweep.csv`` (one row per job and joint, plus each job's ``mean``
+row), ``sweep.json`` (the grid, the base config, the command, versions, status) and, unless
+``--no-figures``, ``sweep.png`` (mean RMSE against the first swept parameter). Prints a table
+of the mean RMSE over the joints per point and controller.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli import app
+from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, check_duration, get_config
+
+
+def summary_table(csv_path: Path, echo=typer.echo) -> None:
+    """Mean RMSE [deg] over the joints, one row per point, one column per controller."""
+    import pandas as pd
+    from rich.console import Console
+    from rich.table import Table
+
+    from exowalk.sweep.results import param_columns
+
+    df = pd.read_csv(csv_path, dtype=str, keep_default_na=False)
+    params = param_columns(list(df.columns))
+    ctrls = list(dict.fromkeys(df["controller"]))
+    table = Table(title="mean RMSE over the joints [deg]")
+    for p in params:
+        table.add_column(p)
+    for c in ctrls:
+        table.add_column(c, justify="right")
+    keys = list(dict.fromkeys(tuple(r) for r in df[params].itertuples(index=False))) if params else [()]
+    for key in keys:
+        sel = df
+        for p, v in zip(params, key):
+            sel = sel[sel[p] == v]
+        cells = []
+        for c in ctrls:
+            s = sel[sel["controller"] == c]
+            m = s[s["joint"] == "mean"]
+            if len(m):
+                cells.append(f"{float(m['rmse_deg'].iloc[0]):.4f}")
+            elif (s["status"] == "error").any():
+                cells.append("failed")
+            else:
+                cells.append("-")
+        table.add_row(*key, *cells)
+    Console().print(table)
+
+
+@app.command("sweep")
+def sweep(
+    out: OutOpt,
+    param: Annotated[
+        Optional[list[str]],
+        typer.Option("--param", help="PATH=V1,V2,...: a dotted config path and its values (repeat for a "
+                     "grid). A scalar for a per-joint list sets all six; [a,b,c,d,e,f] sets each.",
+                     show_default=False),
+    ] = None,
+    seed: Annotated[
+        Optional[str], typer.Option("--seed", help="Seeds of D_d to sweep, e.g. 0,1,2 (an axis over plant.seed).",
+                                    show_default=False)
+    ] = None,
+    controllers: Annotated[
+        Optional[str], typer.Option("--controllers", help="Comma-separated controller names.")
+    ] = "pd,arc",
+    duration: DurationOpt = None,
+    backend: Annotated[str, typer.Option("--backend", help="serial, process or ray.")] = "process",
+    workers: Annotated[
+        Optional[int], typer.Option("--workers", help="Worker processes (default: the CPU count).",
+                                    show_default=False)
+    ] = None,
+    ray_address: Annotated[
+        Optional[str], typer.Option("--ray-address", help="Ray cluster address (default: a local Ray).",
+                                    show_default=False)
+    ] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Keep the jobs already in DIR/sweep.csv, run the rest.")] = False,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write sweep.png.")] = True,
+    config: ConfigOpt = None,
+) -> None:
+    """Sweep config parameters (gains, disturbances, gait, seeds) across controllers."""
+    from exowalk.errors import ExowalkError
+    from exowalk.sweep import parse_controllers, parse_param, parse_seeds, run_sweep
+
+    cfg = get_config(config)
+    check_duration(duration)
+    axes = [parse_param(p) for p in (param or [])]
+    if seed is not None:
+        if any(a.path == "plant.seed" for a in axes):
+            raise ExowalkError("--seed", "plant.seed is already swept by --param")
+        axes.append(parse_seeds(seed))
+    if not axes:
+        raise ExowalkError("--param", "give at least one --param PATH=V1,V2,... (or --seed)")
+    names = parse_controllers(controllers)
+    folder = out
+    command = ["exowalk", "sweep", *[x for p in (param or []) for x in ("--param", p)],
+               *(["--seed", seed] if seed is not None else []), "--controllers", ",".join(names),
+               *(["--duration", repr(duration)] if duration is not None else []), "--backend", backend,
+               *(["--workers", str(workers)] if workers is not None else []),
+               *(["--ray-address", ray_address] if ray_address else []), *(["--resume"] if resume else []),
+               *(["--config", str(config)] if config is not None else []), "--out", str(out)]
+    res = run_sweep(cfg, axes, names, folder, duration=duration, backend=backend, workers=workers,
+                    ray_address=ray_address, resume=resume, command=command,
+                    echo=lambda s: typer.echo(s, err=True))
+    summary_table(res.csv)
+    line = (f"{res.ok} jobs ok, {res.failed} failed" + (f", {res.skipped} already done" if res.skipped else "")
+            + f" in {res.wall_s:.1f} s; wrote {res.csv}, {res.json}")
+    if figures:
+        from exowalk.analysis.figures_sweep import sweep_figure
+
+        png = sweep_figure(res.csv, folder / "sweep.png")
+        if png is not None:
+            line += f", {png}"
+    typer.echo(line)
+    if res.failed:
+        raise typer.Exit(1)
