@@ -242,3 +242,53 @@ def test_default_plan_margins(cfg, plan, wm):
 def test_bad_every(cfg, plan, wm):
     with pytest.raises(ExowalkError, match="zmp-every"):
         multibody_zmp(cfg, plan, every=0.0, wm=wm)
+
+
+def test_files_figures_and_margins(cfg, plan, tmp_path):
+    """plan_mbzmp.csv holds what multibody_zmp returns; zmp_margins from the files equals the
+    per-sample margins computed here; zmp_sections draws its two figures."""
+    from exowalk.analysis.figures_zmp import support_margin, zmp_margins, zmp_sections
+    from exowalk.model.multibody import write_plan_mbzmp
+    from exowalk.planning import write_plan
+
+    write_plan(plan, tmp_path)
+    res = write_plan_mbzmp(cfg, plan, tmp_path, every=0.02)
+    df = pd.read_csv(tmp_path / "plan_mbzmp.csv")
+    assert {"t", "zmp_mb_x", "zmp_mb_y", "com_mb_x", "com_mb_y", "com_mb_z"} <= set(df.columns)
+    assert np.allclose(df["zmp_mb_x"], res["zmp_mb_x"], atol=1e-9, rtol=1e-8)
+    nums = zmp_margins(pd.read_csv(tmp_path / "plan.csv"), df, plan.meta)
+    m = support_margin(res["t"], np.column_stack([res["zmp_mb_x"], res["zmp_mb_y"]]), plan.meta)
+    assert nums["mb_margin_m"] == pytest.approx(np.nanmin(m), abs=1e-8)
+    assert nums["mb_outside_s"] == pytest.approx(0.02 * np.sum(m < 0))
+    assert nums["sample_s"] == pytest.approx(0.02)
+    secs = zmp_sections(tmp_path)
+    assert len(secs) == 1 and len(secs[0].figures) == 2
+    for f in secs[0].figures:
+        assert (tmp_path / f.path).stat().st_size > 10_000
+
+
+def test_support_margin_is_signed_distance():
+    meta = {"geometry": {"foot_length": 0.2, "foot_width": 0.1}, "initial_feet": {"left": [0.0, 0.1],
+            "right": [0.0, -0.1]}, "footsteps": []}
+    t = np.zeros(4)
+    xy = np.array([[0.0, 0.0], [0.0, 0.15], [0.0, 0.16], [0.13, 0.0]])
+    from exowalk.analysis.figures_zmp import support_margin
+
+    assert np.allclose(support_margin(t, xy, meta), [0.1, 0.0, -0.01, -0.03])
+
+
+def test_cli_plan_prints_both_margins(tmp_path, capsys):
+    from exowalk.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["plan", "--no-figures", "--zmp-every", "0.05", "--out", str(tmp_path)])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "LIPM" in out and "multibody" in out
+    assert len(pd.read_csv(tmp_path / "plan_mbzmp.csv")) == 1001
+    with pytest.raises(SystemExit) as e:
+        main(["plan", "--no-figures", "--no-zmp-check", "--out", str(tmp_path / "b")])
+    assert e.value.code == 0 and not (tmp_path / "b" / "plan_mbzmp.csv").exists()
+    with pytest.raises(SystemExit) as e:
+        main(["plan", "--no-figures", "--zmp-every", "0", "--out", str(tmp_path / "c")])
+    assert e.value.code == 2 and "--zmp-every" in capsys.readouterr().err

@@ -15,6 +15,12 @@ def plan(
     out: OutOpt,
     config: ConfigOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Also draw the PNG figures.")] = True,
+    zmp_check: Annotated[bool, typer.Option(
+        "--zmp-check/--no-zmp-check",
+        help="Also compute the ZMP of the plan on the full exoskeleton + wearer model (plan_mbzmp.csv) "
+        "and print both ZMP margins.")] = True,
+    zmp_every: Annotated[float, typer.Option(
+        "--zmp-every", help="Sample spacing of the multibody ZMP check [s].")] = 0.01,
 ) -> None:
     """Plan the walk: write trajectory.csv, plan.csv, plan.json (and the figures) into --out."""
     from exowalk.planning import plan_gait, write_plan
@@ -24,11 +30,21 @@ def plan(
     p = plan_gait(cfg)
     write_plan(p, d)
     names = ["trajectory.csv", "plan.csv", "plan.json"]
+    if zmp_check:
+        from exowalk.model.multibody import write_plan_mbzmp
+
+        write_plan_mbzmp(cfg, p, d, every=zmp_every)
+        names.append("plan_mbzmp.csv")
     if figures:
         from exowalk.analysis.figures_plan import plan_sections
 
         for s in plan_sections(d):
             names += [f.path for f in s.figures]
+        if zmp_check:
+            from exowalk.analysis.figures_zmp import zmp_sections
+
+            for s in zmp_sections(d):
+                names += [f.path for f in s.figures]
     m = p.meta
     typer.echo(
         f"planned {m['duration_s']:g} s: period {m['period_s']:g} s from {m['periodic_start_s']:g} s, "
@@ -38,4 +54,19 @@ def plan(
         f"{j} [{r['min_deg']:.1f}, {r['max_deg']:.1f}]" for j, r in m["joint_ranges"].items()
     )
     typer.echo(f"joint ranges (deg): {rng}")
+    if zmp_check:
+        import json
+
+        import pandas as pd
+
+        from exowalk.analysis.figures_zmp import zmp_margins
+
+        z = zmp_margins(pd.read_csv(d / "plan.csv"), pd.read_csv(d / "plan_mbzmp.csv"),
+                        json.loads((d / "plan.json").read_text()))
+        typer.echo(
+            f"ZMP margin in the support polygon: LIPM {1e3 * z['lipm_margin_m']:.1f} mm, multibody "
+            f"{1e3 * z['mb_margin_m']:.1f} mm at t = {z['mb_margin_t_s']:.2f} s (outside for "
+            f"{z['mb_outside_s']:.3f} s; repeated cycles {1e3 * z['mb_margin_periodic_m']:.1f} mm); "
+            f"max |ZMP_mb - ZMP_LIPM| {1e3 * z['max_distance_m']:.1f} mm"
+        )
     typer.echo(f"wrote {', '.join(names)} in {d}")

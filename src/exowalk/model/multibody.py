@@ -244,3 +244,12 @@ def write_mbzmp(res: dict[str, np.ndarray], path) -> None:
 
     cols = [c for c in MBZMP_COLUMNS if c in res]
     pd.DataFrame({c: res[c] for c in cols}).to_csv(path, index=False, float_format="%.10g")
+
+
+def write_plan_mbzmp(cfg: ExowalkConfig, plan, out_dir, every: float = 0.01) -> dict[str, np.ndarray]:
+    """Compute the multibody ZMP of ``plan`` and write ``out_dir/plan_mbzmp.csv``; returns the arrays."""
+    from pathlib import Path
+
+    res = multibody_zmp(cfg, plan, every=every)
+    write_mbzmp(res, Path(out_dir) / "plan_mbzmp.csv")
+    return res

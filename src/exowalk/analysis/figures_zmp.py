@@ -1,0 +1,182 @@
+"""The multibody ZMP check, from the files ``exowalk plan`` writes.
+
+Reads ``plan.csv``, ``plan.json`` and ``plan_mbzmp.csv`` (the multibody ZMP of
+``exowalk.model.multibody``, written by ``exowalk plan --zmp-check``) in ``out_dir``:
+
+- :func:`support_margin`: per sample, the distance of a point inside its support polygon
+  (negative outside), with the support polygons of ``analysis.claims`` (single support: the
+  stance foot, 0.275 x 0.125 m centred at the footstep's ZMP point; double support: the
+  convex hull of both feet);
+- :func:`zmp_margins`: the LIPM margin (the whole plan, ``claims.zmp_margin``), the multibody
+  margin, the time the multibody ZMP spends outside, the largest distance between the two ZMPs;
+- :func:`zmp_sections`: ``plan_mbzmp_xy.png`` (footprints, both ZMPs and the multibody COM in
+  the x-y plane), ``plan_mbzmp_t.png`` (x, y and the margins against time) and a table.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import ConvexHull
+
+from exowalk.analysis.claims import _support_polygons, zmp_margin
+from exowalk.analysis.report import Figure, Section, Table
+
+
+def support_margin(t: np.ndarray, xy: np.ndarray, meta: dict) -> np.ndarray:
+    """Distance [m] of ``xy[k]`` inside the support polygon at ``t[k]`` (negative: outside;
+    NaN after the last footstep, where no polygon is defined)."""
+    out = np.full(len(t), np.nan)
+    for mask, pts in _support_polygons(meta, np.asarray(t)):
+        if not mask.any():
+            continue
+        hull = ConvexHull(pts)
+        d = -(xy[mask] @ hull.equations[:, :2].T + hull.equations[:, 2])
+        out[mask] = d.min(axis=1)
+    return out
+
+
+def zmp_margins(plan: pd.DataFrame, mb: pd.DataFrame, meta: dict) -> dict:
+    """The check's numbers (metres, seconds).
+
+    ``lipm_margin_m``: smallest margin of plan.csv's ZMP (every plan sample);
+    ``mb_margin_m`` / ``mb_margin_t_s``: smallest margin of the multibody ZMP and when;
+    ``mb_outside_s``: time the multibody ZMP is outside (samples outside x their spacing);
+    ``mb_margin_periodic_m``: the smallest margin from the start of the repeated cycle on;
+    ``max_distance_m`` / ``max_distance_t_s``: largest |ZMP_mb - ZMP_LIPM| at mb's samples.
+    """
+    t = mb["t"].to_numpy()
+    xy = mb[["zmp_mb_x", "zmp_mb_y"]].to_numpy()
+    m = support_margin(t, xy, meta)
+    k = int(np.nanargmin(m))
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    lipm = np.column_stack([np.interp(t, plan["t"], plan["zmp_x"]), np.interp(t, plan["t"], plan["zmp_y"])])
+    dist = np.hypot(*(xy - lipm).T)
+    periodic = t >= meta.get("periodic_start_s", 0.0)
+    return {
+        "lipm_margin_m": float(zmp_margin(plan, meta)),
+        "mb_margin_m": float(zmp_margin(pd.DataFrame({"t": t, "zmp_x": xy[:, 0], "zmp_y": xy[:, 1]}), meta)),
+        "mb_margin_t_s": float(t[k]),
+        "mb_margin_periodic_m": float(np.nanmin(m[periodic])) if periodic.any() else float("nan"),
+        "mb_outside_s": float(np.sum(m < 0) * dt),
+        "max_distance_m": float(dist.max()),
+        "max_distance_t_s": float(t[int(dist.argmax())]),
+        "sample_s": dt,
+    }
+
+
+def _load(out_dir: Path):
+    plan = pd.read_csv(out_dir / "plan.csv")
+    meta = json.loads((out_dir / "plan.json").read_text())
+    mb = pd.read_csv(out_dir / "plan_mbzmp.csv")
+    return plan, meta, mb
+
+
+def _feet(ax, meta: dict, t_max: float) -> None:
+    from matplotlib.patches import Rectangle
+
+    g = meta["geometry"]
+    fl, fw = g["foot_length"], g["foot_width"]
+    for x, y in meta["initial_feet"].values():
+        ax.add_patch(Rectangle((x - fl / 2, y - fw / 2), fl, fw, fill=False, ec="0.6", ls=":"))
+    for i, s in enumerate(meta["footsteps"]):
+        if s["t_start"] > t_max:
+            break
+        col = "tab:blue" if s["side"] == "left" else "tab:red"
+        ax.add_patch(Rectangle((s["zmp_x"] - fl / 2, s["zmp_y"] - fw / 2), fl, fw, fill=True, fc=col,
+                               alpha=0.12, ec=col, lw=0.8, label=f"{s['side']} stance foot" if i < 2 else None))
+
+
+def zmp_sections(out_dir: Path) -> list[Section]:
+    """Draw the multibody-ZMP figures into ``out_dir`` and return their report section
+    (a one-paragraph section if ``plan_mbzmp.csv`` is missing)."""
+    out_dir = Path(out_dir)
+    title = "Multibody ZMP check (the plan on the full exoskeleton + wearer model)"
+    if not (out_dir / "plan_mbzmp.csv").exists():
+        return [Section(title, text=["plan_mbzmp.csv is missing: run `exowalk plan --zmp-check`."])]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plan, meta, mb = _load(out_dir)
+    nums = zmp_margins(plan, mb, meta)
+    t0, T = meta["periodic_start_s"], meta["period_s"]
+    t_max = t0 + 2 * T
+    sp, sm = plan["t"].to_numpy() <= t_max, mb["t"].to_numpy() <= t_max
+    P = {c: plan[c].to_numpy()[sp] for c in ("t", "zmp_x", "zmp_y", "com_x", "com_y")}
+    M = {c: mb[c].to_numpy()[sm] for c in mb.columns}
+    figs: list[Figure] = []
+
+    fig, ax = plt.subplots(figsize=(13, 4.4))
+    _feet(ax, meta, t_max)
+    ax.plot(P["zmp_x"], P["zmp_y"], color="tab:orange", lw=1, label="ZMP of the plan (LIPM, eq. 9)")
+    ax.plot(M["zmp_mb_x"], M["zmp_mb_y"], color="k", lw=1, label="multibody ZMP (Pinocchio)")
+    ax.plot(P["com_x"], P["com_y"], color="tab:purple", lw=0.8, ls="--", label="LIPM COM = pelvis")
+    ax.plot(M["com_mb_x"], M["com_mb_y"], color="tab:green", lw=0.8, label="multibody COM")
+    k = int(np.argmin(np.abs(mb["t"].to_numpy() - nums["mb_margin_t_s"])))
+    if mb["t"].iloc[k] <= t_max:
+        ax.plot([mb["zmp_mb_x"].iloc[k]], [mb["zmp_mb_y"].iloc[k]], "rx", ms=8,
+                label=f"smallest margin, t = {nums['mb_margin_t_s']:.2f} s")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=4)
+    ax.set_title("ZMP of the plan and of the full model, in the x-y plane")
+    fig.tight_layout()
+    fig.savefig(out_dir / "plan_mbzmp_xy.png", dpi=110)
+    plt.close(fig)
+    figs.append(Figure("plan_mbzmp_xy.png",
+                       "The planner's ZMP (LIPM, eq. 9) and the ZMP the full exoskeleton + wearer model needs "
+                       "for the planned motion (pelvis + six joints; Pinocchio centroidal dynamics), with the "
+                       "multibody COM and the footprints; weight shift, initial step and two repeated cycles."))
+
+    fig, axs = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
+    for a, c in zip(axs[:2], ("x", "y")):
+        a.plot(P["t"], P[f"zmp_{c}"], color="tab:orange", lw=1, label="LIPM ZMP")
+        a.plot(M["t"], M[f"zmp_mb_{c}"], color="k", lw=0.9, label="multibody ZMP")
+        a.plot(M["t"], M[f"com_mb_{c}"], color="tab:green", lw=0.8, label="multibody COM")
+        a.set_ylabel(f"{c} [m]")
+        a.grid(alpha=0.3)
+    axs[0].legend(fontsize=7, loc="upper left")
+    t_m = mb["t"].to_numpy()[sm]
+    m_mb = support_margin(t_m, np.column_stack([M["zmp_mb_x"], M["zmp_mb_y"]]), meta)
+    m_l = support_margin(P["t"], np.column_stack([P["zmp_x"], P["zmp_y"]]), meta)
+    axs[2].plot(P["t"], 1e3 * m_l, color="tab:orange", lw=1, label="LIPM ZMP")
+    axs[2].plot(t_m, 1e3 * m_mb, color="k", lw=0.9, label="multibody ZMP")
+    axs[2].axhline(0.0, color="r", lw=0.8)
+    axs[2].set_ylabel("margin in the support polygon [mm]")
+    axs[2].set_xlabel("t [s]")
+    axs[2].grid(alpha=0.3)
+    axs[2].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(out_dir / "plan_mbzmp_t.png", dpi=110)
+    plt.close(fig)
+    figs.append(Figure("plan_mbzmp_t.png",
+                       "Forward and lateral ZMP (plan and full model) and multibody COM against time; bottom: "
+                       "the distance of each ZMP inside its support polygon (negative: outside)."))
+
+    mm = 1e3
+    rows = [
+        ["LIPM ZMP (plan.csv), smallest margin", f"{nums['lipm_margin_m'] * mm:.1f} mm"],
+        ["multibody ZMP, smallest margin",
+         f"{nums['mb_margin_m'] * mm:.1f} mm at t = {nums['mb_margin_t_s']:.2f} s"],
+        ["multibody ZMP, smallest margin in the repeated cycles", f"{nums['mb_margin_periodic_m'] * mm:.1f} mm"],
+        ["multibody ZMP outside the support polygon", f"{nums['mb_outside_s']:.3f} s"],
+        ["largest |ZMP_mb - ZMP_LIPM|",
+         f"{nums['max_distance_m'] * mm:.1f} mm at t = {nums['max_distance_t_s']:.2f} s"],
+        ["multibody samples every", f"{nums['sample_s'] * 1e3:.0f} ms"],
+    ]
+    verdict = ("stays inside the support polygon" if nums["mb_margin_m"] >= 0 else
+               f"LEAVES the support polygon for {nums['mb_outside_s']:.3f} s "
+               f"(by up to {-nums['mb_margin_m'] * mm:.1f} mm, around t = {nums['mb_margin_t_s']:.2f} s)")
+    text = [
+        "The planner keeps the ZMP of its point-mass model (LIPM, mass at the pelvis, height h) inside the feet. "
+        "The same planned motion (pelvis position, upright; the six joint angles with their rates) on the full "
+        "model (exoskeleton links, the wearer's legs and head-arms-trunk; model/multibody.py) needs a ground "
+        f"reaction whose ZMP {verdict}.",
+    ]
+    return [Section(title, text=text, figures=figs, tables=[Table("Multibody ZMP check", ["quantity", "value"], rows)])]
