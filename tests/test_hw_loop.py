@@ -106,9 +106,9 @@ def test_a_trip_is_in_the_log_with_reason_joint_values_and_safe_torque_in_its_cy
     res, d, bus = _run(tmp_path, cfg, duration=1.0, hook=hook)
     assert res.safety == "off" and res.trip == "sensor_nan"
     row = d[d.cycle == K].iloc[0]
-    assert row.safety == "off" and row.trip == "sensor_nan" and JOINTS[int(row.trip_joint)] == "rkp"
+    assert row.safety == "off" and row.trip == "sensor_nan" and row.trip_joint == "rkp"
     assert (d[d.cycle >= K][columns("tau")].to_numpy() == 0).all()  # safe state in the same cycle
-    assert (d[d.cycle < K].safety == "ok").all()
+    assert (d[d.cycle < K].safety == "ok").all() and (d[d.cycle < K].trip_joint == "none").all()
     assert bus.quick_stopped and not bus.enabled
     assert res.stop_reason.startswith("safety trip")
     ev = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]

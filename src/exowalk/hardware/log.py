@@ -105,7 +105,7 @@ class CycleLog:
         vals = self.buf[i % self.capacity].tolist()
         for k, table in self._names.items():
             c = int(vals[k])
-            vals[k] = table[c] if 0 <= c < len(table) else str(c)
+            vals[k] = table[c] if 0 <= c < len(table) else "none"
         return self._fmt % tuple(vals)
 
     def _drain(self, respect_window: bool = False) -> None:

@@ -67,9 +67,9 @@ LOG_COLUMNS = (
     + columns("q") + columns("dq") + columns("qd") + columns("dqd") + columns("tau_cmd") + columns("tau")
 )
 LOG_FORMATS = {"cycle": "%d", "wall_time": "%.6f", "t": "%.6f", "t_gait": "%.6f", "lateness_us": "%.2f",
-               "compute_us": "%.2f", "overrun": "%d", "trip_joint": "%d", "fired": "%d", "sat_mask": "%d",
+               "compute_us": "%.2f", "overrun": "%d", "fired": "%d", "sat_mask": "%d",
                "soft_mask": "%d"}
-LOG_NAMES = {"phase": PHASES, "safety": SAFETY_NAMES, "trip": TRIP_NAMES}
+LOG_NAMES = {"phase": PHASES, "safety": SAFETY_NAMES, "trip": TRIP_NAMES, "trip_joint": list(JOINTS)}
 
 # -- real-time setup ------------------------------------------------------------------------
 _PR_SET_TIMERSLACK = 29
