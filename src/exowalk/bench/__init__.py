@@ -10,6 +10,7 @@ MODULES.append("exowalk.bench.control")
 MODULES.append("exowalk.bench.sim")
 MODULES.append("exowalk.bench.planning")
 MODULES.append("exowalk.bench.loop")
+MODULES.append("exowalk.bench.zmp")
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:
