@@ -292,3 +292,17 @@ def test_cli_plan_prints_both_margins(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["plan", "--no-figures", "--zmp-every", "0", "--out", str(tmp_path / "c")])
     assert e.value.code == 2 and "--zmp-every" in capsys.readouterr().err
+
+
+def test_cli_plan_skips_the_check_for_a_user_model(tmp_path, capsys):
+    from exowalk.cli import main
+    from exowalk.model import to_urdf
+
+    (tmp_path / "u.urdf").write_text(to_urdf(describe(ExowalkConfig())))
+    joints = "\n".join(f'{j} = "{j}"' for j in JOINTS)
+    (tmp_path / "u.toml").write_text(f'[plant.user_model]\npath = "{tmp_path / "u.urdf"}"\n'
+                                     f"[plant.user_model.joints]\n{joints}\n")
+    with pytest.raises(SystemExit) as e:
+        main(["plan", "--no-figures", "--config", str(tmp_path / "u.toml"), "--out", str(tmp_path / "o")])
+    assert e.value.code == 0 and "skipped" in capsys.readouterr().out
+    assert not (tmp_path / "o" / "plan_mbzmp.csv").exists()

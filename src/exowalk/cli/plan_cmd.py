@@ -30,6 +30,10 @@ def plan(
     p = plan_gait(cfg)
     write_plan(p, d)
     names = ["trajectory.csv", "plan.csv", "plan.json"]
+    if zmp_check and cfg.plant.user_model is not None:
+        typer.echo("multibody ZMP check skipped: it uses the built-in exoskeleton + wearer model, "
+                   "not plant.user_model")
+        zmp_check = False
     if zmp_check:
         from exowalk.model.multibody import write_plan_mbzmp
 
