@@ -147,11 +147,32 @@ def run_jobs(jobs: list[dict], backend: str = "process", workers: int | None = N
         yield from _run_ray(jobs, ray_address, job_fn, on_start, nw if workers else None)
 
 
+PRELOAD = ("exowalk.planning", "exowalk.sim.loop", "exowalk.control.variants", "exowalk.control.arc")
+
+
+def _preload() -> None:
+    """Import what every job needs (about 1.5 s: scipy, mujoco, pinocchio, the numba kernels)
+    once here, so forked workers start with it instead of importing it each."""
+    import importlib
+
+    for m in PRELOAD:
+        importlib.import_module(m)
+    from exowalk.control.registry import names
+
+    names()
+
+
 def _run_process(jobs, nw, job_fn, on_start) -> Iterator[dict]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    ex = ProcessPoolExecutor(max_workers=nw, mp_context=mp.get_context(_start_method()))
+    method = _start_method()
+    ctx = mp.get_context(method)
+    if method == "fork":
+        _preload()
+    elif method == "forkserver":
+        ctx.set_forkserver_preload(list(PRELOAD))
+    ex = ProcessPoolExecutor(max_workers=nw, mp_context=ctx)
     pending = {}
     try:
         for job in jobs:
