@@ -19,7 +19,8 @@ def test_reproduce_short_walk(tmp_path):
                        capture_output=True, text=True, env={"MPLBACKEND": "Agg", **__import__("os").environ})
     assert r.returncode == 0, r.stderr
     for f in ("trajectory.csv", "plan.csv", "plan.json", "config.toml", "report.html",
-              "compare/comparison.csv", "compare/comparison.png", "compare/pd/log.csv", "compare/arc/log.csv"):
+              "compare/comparison.csv", "compare/comparison.png", "compare/pd/log.csv", "compare/arc/log.csv",
+              "plan_mbzmp.csv", "compare_motor_units/comparison.csv"):
         assert (out / f).is_file(), f
     cmp = pd.read_csv(out / "compare" / "comparison.csv")
     assert list(cmp.columns) == ["joint", "controller", "mae_deg", "rmse_deg"]
@@ -31,7 +32,7 @@ def test_reproduce_short_walk(tmp_path):
     assert len(imgs) >= 12
     for src in imgs:
         assert (out / src).is_file(), src
-    for fig in ("Fig. 5", "Fig. 7", "Fig. 10", "Fig. 11", "Fig. 13", "Fig. 16"):
+    for fig in ("Fig. 5", "Fig. 7", "Fig. 10", "Fig. 11", "Fig. 13", "Fig. 16", "multibody", "motor-side"):
         assert fig in html
     # every claim row ends in a verdict
     claims = html.split("Claims and measurements")[1].split("</table>")[0]
@@ -39,4 +40,4 @@ def test_reproduce_short_walk(tmp_path):
     assert len(rows) >= 5
     for row in rows:
         verdict = re.findall(r"<td>(.*?)</td>", row, flags=re.S)[-1]
-        assert verdict in ("agrees", "plausible") or verdict.startswith(("DISAGREES", "bounded")), verdict
+        assert verdict in ("agrees", "plausible") or verdict.startswith(("DISAGREES", "bounded", "not judged")), verdict

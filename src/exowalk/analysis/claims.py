@@ -77,6 +77,17 @@ def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: st
     rows.append(["II-B: constant ZMP kept inside the support polygon",
                  f"smallest ZMP margin inside the feet's support polygon: {margin * 1000:.1f} mm",
                  "agrees" if margin >= 0 else "DISAGREES"])
+    if (plan_dir / "plan_mbzmp.csv").is_file():
+        from exowalk.analysis.figures_zmp import zmp_margins
+
+        z = zmp_margins(plan, pd.read_csv(plan_dir / "plan_mbzmp.csv"), meta)
+        rows.append(["(beyond the paper) the same ZMP computed with the full exoskeleton + wearer "
+                     "multibody model stays in the support polygon",
+                     f"smallest margin {z['mb_margin_m'] * 1000:.1f} mm at t = {z['mb_margin_t_s']:.2f} s, "
+                     f"outside for {z['mb_outside_s']:.3f} s; in the repeated cycles "
+                     f"{z['mb_margin_periodic_m'] * 1000:.1f} mm",
+                     "agrees" if z["mb_margin_m"] >= 0 else
+                     f"DISAGREES: outside for {z['mb_outside_s']:.3f} s"])
     rng = meta.get("joint_ranges", {})
     hip = max(rng.get(j, {}).get("max_deg", 0) for j in ("lhp", "rhp"))
     knee = max(rng.get(j, {}).get("max_deg", 0) for j in ("lkp", "rkp"))
@@ -90,7 +101,9 @@ def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: st
     trend = ", ".join(f"{j} {v[0]:.2f}->{v[-1]:.2f}" for j, v in last.items() if v)
     falling = [j for j, v in last.items() if len(v) >= 2 and v[-1] < v[0]]
     growing = [j for j, v in last.items() if len(v) >= 2 and v[-1] > 1.1 * v[0]]
-    if bounded and len(falling) == 6:
+    if any(len(v) < 2 for v in last.values()):
+        verdict = "not judged: the run has fewer than two gait cycles"
+    elif bounded and len(falling) == 6:
         verdict = "agrees"
     elif bounded and not growing:
         verdict = "bounded, but not falling on every joint"

@@ -34,6 +34,7 @@ def reproduce(
     from exowalk.analysis.figures_learning import learning_sections
     from exowalk.analysis.figures_plan import plan_sections
     from exowalk.analysis.figures_tracking import tracking_sections
+    from exowalk.analysis.figures_zmp import zmp_sections
     from exowalk.analysis.report import Section, write_report
     from exowalk.cli.compare_cmd import DEFAULT_CONTROLLERS, run_comparison
     from exowalk.config import config_to_toml
@@ -47,8 +48,12 @@ def reproduce(
     (folder / "config.toml").write_text(config_toml)
     plan = plan_gait(cfg)
     write_plan(plan, folder)
+    if cfg.plant.user_model is None:  # the multibody check knows the built-in model only
+        from exowalk.model.multibody import write_plan_mbzmp
+
+        write_plan_mbzmp(cfg, plan, folder)
     typer.echo(f"planned {plan.meta['duration_s']:g} s of walking, period {plan.meta['period_s']:g} s")
-    sections = plan_sections(folder)
+    sections = plan_sections(folder) + zmp_sections(folder)
     cmp_dir = folder / "compare"
     run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True,
                    echo=typer.echo, logs="main")
