@@ -4,6 +4,7 @@ import csv
 import json
 import multiprocessing as mp
 import os
+import threading
 
 import pytest
 
@@ -56,7 +57,8 @@ def test_serial_results(jobs, serial):
 
 
 def test_process_pool_is_bit_identical_to_serial(jobs, serial):
-    if "fork" in mp.get_all_start_methods():
+    # fork from a single-threaded process (the CLI; plain pytest), forkserver under xdist
+    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
         assert _start_method() == "fork"
     proc = {r["job"]: r for r in run_jobs(jobs, "process", workers=2)}
     assert sorted(proc) == sorted(serial)

@@ -15,12 +15,13 @@ Backends:
 
 - ``serial``: in this process, in order.
 - ``process`` (default): ``concurrent.futures.ProcessPoolExecutor`` with ``workers``
-  processes. On Linux it forks: nothing exowalk runs before the pool starts (config
-  validation, the numba kernels, which use no threading layer, MuJoCo without its thread
-  pool) holds a thread or a lock, and the pool's workers are all forked at the first submit,
-  before the progress bar's thread starts. ``tests/test_sweep_runner.py`` checks that forked
-  workers give the serial numbers bit for bit. Elsewhere (no fork) it uses ``forkserver`` or
-  ``spawn``, whose workers import exowalk afresh.
+  processes. On Linux, from a single-threaded process (the CLI), it forks after importing
+  what the jobs need: nothing exowalk runs before the pool starts (config validation, the
+  numba kernels, which use no threading layer, MuJoCo without its thread pool) starts a
+  thread, and the pool's workers are all forked at the first submit, before the progress
+  bar's thread starts. From a process with other threads (pytest-xdist, a notebook), or
+  without fork, it uses ``forkserver`` (or ``spawn``), whose workers import exowalk afresh.
+  ``tests/test_sweep_runner.py`` checks that the workers give the serial numbers bit for bit.
 - ``ray``: ``ray.init(address=...)`` (``None``: a local Ray), one ``ray.remote`` task per job.
   Ray is the optional extra ``exowalk[ray]``, imported only here.
 """
@@ -30,6 +31,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
@@ -102,8 +104,12 @@ def run_job(job: dict) -> dict:
 
 
 def _start_method() -> str:
+    """``fork`` when this process has a single thread (the CLI), else ``forkserver`` (a thread
+    could hold a lock at the moment of the fork: under pytest-xdist, in a notebook ...)."""
     methods = mp.get_all_start_methods()
-    for m in ("fork", "forkserver", "spawn"):
+    if "fork" in methods and threading.active_count() == 1:
+        return "fork"
+    for m in ("forkserver", "spawn"):
         if m in methods:
             return m
     return methods[0]
