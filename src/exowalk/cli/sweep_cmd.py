@@ -58,7 +58,7 @@ def sweep(
     param: Annotated[
         Optional[list[str]],
         typer.Option("--param", help="PATH=V1,V2,...: a dotted config path and its values (repeat for a "
-                     "grid). A scalar for a per-joint list sets all six; [a,b,c,d,e,f] sets each.",
+                     "grid). A scalar for a per-joint list sets all six joints; a list literal \\[a,b,c,d,e,f] sets each.",
                      show_default=False),
     ] = None,
     seed: Annotated[
@@ -82,7 +82,9 @@ def sweep(
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write sweep.png.")] = True,
     config: ConfigOpt = None,
 ) -> None:
-    """Sweep config parameters (gains, disturbances, gait, seeds) across controllers."""
+    """Sweep config parameters (gains, disturbances, gait, seeds) across controllers.
+
+    Each (point, controller) job adds its rows to DIR/sweep.csv as it finishes. A failing job is recorded with its error and the sweep goes on; the exit status is then 1 (2: a bad argument, before anything runs)."""  # noqa: E501
     from exowalk.errors import ExowalkError
     from exowalk.sweep import parse_controllers, parse_param, parse_seeds, run_sweep
 
