@@ -93,3 +93,27 @@ def test_cli_existing_sweep_needs_resume(tmp_path, capsys):
     (tmp_path / "sweep.csv").write_text("job,x\n")
     assert _exit(["sweep", "--param", "gait.stretch=1", "--out", str(tmp_path)]) == 2
     assert "add --resume" in capsys.readouterr().err
+
+
+def test_sweep_figure_from_the_csv_only(tmp_path):
+    """Categorical values (list literals), a second swept path and a failed job are drawn;
+    a csv without a finished job gives no figure."""
+    from exowalk.analysis.figures_sweep import sweep_figure
+    from exowalk.sweep.results import header
+
+    cols = header(("control.pd.K_cp", "plant.seed"))
+    lines = [",".join(cols)]
+    job = 0
+    for kcp in ('"[1,2,3,4,5,6]"', "100"):
+        for seed in ("0", "1"):
+            for c in ("pd", "arc"):
+                for j in (*JOINTS, "mean"):
+                    lines.append(f"{job},{kcp},{seed},{c},{j},ok,1.0,{1.5 + job * 0.1},2.0,0,0,0.1,")
+                job += 1
+    lines.append(f"{job},100,2,pd,,error,,,,,,0.1,boom")
+    (tmp_path / "sweep.csv").write_text("\n".join(lines) + "\n")
+    png = sweep_figure(tmp_path / "sweep.csv", tmp_path / "sweep.png")
+    assert png is not None and png.stat().st_size > 10_000
+    (tmp_path / "bad.csv").write_text(",".join(cols) + "\n" + lines[-1] + "\n")
+    assert sweep_figure(tmp_path / "bad.csv", tmp_path / "bad.png") is None
+    assert not (tmp_path / "bad.png").exists()

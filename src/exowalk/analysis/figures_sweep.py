@@ -30,6 +30,7 @@ def sweep_figure(csv_path: str | Path, png_path: str | Path) -> Path | None:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
     import pandas as pd
+    from matplotlib.ticker import NullFormatter
 
     from exowalk.sweep.results import param_columns
 
@@ -65,14 +66,19 @@ def sweep_figure(csv_path: str | Path, png_path: str | Path) -> Path | None:
         ax.grid(alpha=0.3)
         if logx:
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
         if xnum is None:
             ax.set_xticks(xpos, xs_tok, rotation=30, fontsize=7)
-    for ax in axs.flat[len(panels):]:
-        ax.set_visible(False)
+        elif len(xs_tok) <= 12:  # the swept values themselves as the ticks
+            ax.set_xticks(xpos, xs_tok, fontsize=8)
+    for k, ax in enumerate(axs.flat):
+        if k >= len(panels):
+            ax.set_visible(False)
+        elif k + ncol >= len(panels):  # nothing drawn below: label its x axis
+            ax.xaxis.set_tick_params(labelbottom=True)
+            ax.set_xlabel(xname or "")
     for ax in axs[:, 0]:
         ax.set_ylabel("RMSE [deg]")
-    for ax in axs[-1, :]:
-        ax.set_xlabel(xname or "")
     others = [p for p in params[1:]]
     title = f"RMSE vs {xname}" + (f" (mean, band min..max over {', '.join(others)})" if others else "")
     fig.suptitle(title, fontsize=10)
