@@ -8,20 +8,8 @@ same with every sample evaluated from the pieces (``tile=False``), the planner's
 
 from __future__ import annotations
 
-import time
-
+from exowalk.bench.timing import median_ms
 from exowalk.config import ExowalkConfig, config_from_dict
-
-
-def _median_ms(fn, reps: int) -> float:
-    fn()  # warm-up
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    ts.sort()
-    return 1e3 * ts[len(ts) // 2]
 
 
 def config_for_steps(n_steps: int) -> ExowalkConfig:
@@ -36,13 +24,13 @@ def run(quick: bool = False) -> dict:
 
     reps = 3 if quick else 15
     cfg = ExowalkConfig()
-    out: dict = {"plan_50s_ms": round(_median_ms(lambda: plan_gait(cfg), reps), 3)}
+    out: dict = {"plan_50s_ms": round(median_ms(lambda: plan_gait(cfg), reps), 3)}
     steps, direct = {}, {}
     for n in (10, 40, 160):
         c = config_for_steps(n)
         r = max(1, reps // (1 + n // 40))
-        steps[str(n)] = round(_median_ms(lambda: plan_gait(c), r), 3)
-        direct[str(n)] = round(_median_ms(lambda: plan_gait(c, tile=False), r), 3)
+        steps[str(n)] = round(median_ms(lambda: plan_gait(c), r), 3)
+        direct[str(n)] = round(median_ms(lambda: plan_gait(c, tile=False), r), 3)
     out["plan_steps_ms"] = steps
     out["plan_steps_direct_ms"] = direct
     return out

@@ -8,18 +8,7 @@ time, the plan itself not counted.
 
 from __future__ import annotations
 
-import time
-
-
-def _median_ms(fn, reps: int) -> float:
-    fn()
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    ts.sort()
-    return 1e3 * ts[len(ts) // 2]
+from exowalk.bench.timing import median_ms
 
 
 def run(quick: bool = False) -> dict:
@@ -32,9 +21,9 @@ def run(quick: bool = False) -> dict:
     wm = walking_model(cfg)
     reps = 3 if quick else 7
     out = {
-        "mbzmp_build_ms": round(_median_ms(lambda: walking_model(cfg), reps), 3),
-        "mbzmp_50s_10ms_ms": round(_median_ms(lambda: multibody_zmp(cfg, plan, 0.01, wm=wm), reps), 3),
+        "mbzmp_build_ms": round(median_ms(lambda: walking_model(cfg), reps), 3),
+        "mbzmp_50s_10ms_ms": round(median_ms(lambda: multibody_zmp(cfg, plan, 0.01, wm=wm), reps), 3),
     }
     if not quick:
-        out["mbzmp_50s_1ms_ms"] = round(_median_ms(lambda: multibody_zmp(cfg, plan, 0.001, wm=wm), 3), 3)
+        out["mbzmp_50s_1ms_ms"] = round(median_ms(lambda: multibody_zmp(cfg, plan, 0.001, wm=wm), 3), 3)
     return out

@@ -33,11 +33,15 @@ from __future__ import annotations
 
 import enum
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from exowalk.config.hardware import DriveConfig
+from exowalk.errors import ExowalkError
+from exowalk.joints import JOINTS
 
 # -- objects of the profile -------------------------------------------------------------------
 CONTROLWORD = 0x6040
@@ -149,6 +153,29 @@ def next_controlword(state: State, target: State, last_cw: int = 0) -> int:
 
 # -- scaling ----------------------------------------------------------------------------------
 INT16_MAX = 32767
+
+
+def walk_to(target: State, states: Callable[[], list[State]], controlwords: np.ndarray,
+            exchange: Callable[[], None], period: float, timeout: float, field: str) -> None:
+    """Walk every drive's state machine to ``target``, one transition per exchange.
+
+    Each round reads the drives' states, sets each controlword to the next step toward
+    ``target`` (``next_controlword``), exchanges one cycle of process data and waits
+    ``period``. Raises ``ExowalkError(field, ...)`` naming the drives that did not get there
+    within ``timeout`` seconds. Transport-agnostic: CANopen and EtherCAT both call it.
+    """
+    t_end = time.monotonic() + timeout
+    while True:
+        st = states()
+        if all(s == target for s in st):
+            return
+        if time.monotonic() > t_end:
+            names = ", ".join(f"{JOINTS[j]}: {s.name.lower()}" for j, s in enumerate(st) if s != target)
+            raise ExowalkError(field, f"drives did not reach {target.name.lower()} in {timeout:g} s ({names})")
+        for j, s in enumerate(st):
+            controlwords[j] = next_controlword(s, target, int(controlwords[j]))
+        exchange()
+        time.sleep(period)
 
 
 @dataclass(frozen=True, eq=False)

@@ -187,19 +187,9 @@ class EthercatBus:
         return [c4.decode_statusword(int(s)) for s in self._sw]
 
     def drive_to(self, target: c4.State, timeout: float = 2.0) -> None:
+        """Walk every drive's state machine to ``target``, one process-data exchange a step."""
         self._permille[:] = 0
-        t_end = time.monotonic() + timeout
-        while True:
-            st = self.states()
-            if all(s == target for s in st):
-                return
-            if time.monotonic() > t_end:
-                names = ", ".join(f"{JOINTS[j]}: {s.name.lower()}" for j, s in enumerate(st) if s != target)
-                raise ExowalkError("hardware.ethercat", f"drives did not reach {target.name.lower()} in {timeout:g} s ({names})")
-            for j, s in enumerate(st):
-                self._cw[j] = c4.next_controlword(s, target, int(self._cw[j]))
-            self._exchange()
-            time.sleep(self.period)
+        c4.walk_to(target, self.states, self._cw, self._exchange, self.period, timeout, "hardware.ethercat")
 
     def enable(self, timeout: float = 2.0) -> None:
         self.drive_to(c4.State.OPERATION_ENABLED, timeout)
