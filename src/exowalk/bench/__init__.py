@@ -11,6 +11,7 @@ MODULES.append("exowalk.bench.sim")
 MODULES.append("exowalk.bench.planning")
 MODULES.append("exowalk.bench.loop")
 MODULES.append("exowalk.bench.zmp")
+MODULES.append("exowalk.bench.sweep")
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:
