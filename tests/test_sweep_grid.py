@@ -79,6 +79,7 @@ def test_derived_defaults_follow_the_swept_value():
     ("gait.step.t_X=5", "--param gait.step.t_X=5", "gait.step: t_X must lie in"),
     ("plant.user_model.path=x.urdf", "--param plant.user_model.path", "not set"),
     ("gait.stretch=1,1", "--param gait.stretch", "repeated"),
+    ("gait.stretch=2,2.0", "--param gait.stretch", "repeated"),
     ("gait.stretch", "--param", "PATH=V1"),
 ])
 def test_errors_name_the_path(text, field, words):

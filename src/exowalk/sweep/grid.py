@@ -107,9 +107,23 @@ def parse_param(text: str, option: str = "--param") -> Axis:
     tokens = tuple(t.strip() for t in split_top_level(rest))
     if any(t == "" for t in tokens):
         raise ExowalkError(f"{option} {path}", f"empty value in {rest!r}")
-    if len(set(tokens)) != len(tokens):
+    values = tuple(parse_value(t) for t in tokens)
+    if len({_norm(v) for v in values}) != len(values):
         raise ExowalkError(f"{option} {path}", f"a value is repeated in {rest!r}")
-    return Axis(path, tuple(parse_value(t) for t in tokens), tokens)
+    return Axis(path, values, tokens)
+
+
+def _norm(v):
+    """A hashable form in which 8 and 8.0 (and [8] and [8.0]) are the same value."""
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return (type(v).__name__, v)
+    if isinstance(v, (int, float)):
+        return ("num", float(v))
+    if isinstance(v, (list, tuple)):
+        return ("list", tuple(_norm(x) for x in v))
+    if isinstance(v, dict):
+        return ("dict", tuple(sorted((str(k), _norm(x)) for k, x in v.items())))
+    return ("other", repr(v))
 
 
 def parse_seeds(text: str) -> Axis:
