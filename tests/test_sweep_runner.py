@@ -140,6 +140,9 @@ def test_interrupted_sweep_keeps_its_jobs_and_resume_runs_only_the_rest(tmp_path
     out = run_sweep(BASE, axes, ("pd",), a, duration=1.0, backend="serial", progress=False, resume=True,
                     job_fn=count)
     assert sorted(ran) == [2, 3] and out.skipped == 2 and out.ok == 2
+    meta = json.loads((a / "sweep.json").read_text())
+    assert meta["status"] == "complete" and meta["jobs"] == {"skipped": 2, "ok": 2, "failed": 0}
+    assert [r["status"] for r in meta["previous_runs"]] == ["interrupted"]
     # a second resume has nothing to do
     out = run_sweep(BASE, axes, ("pd",), a, duration=1.0, backend="serial", progress=False, resume=True,
                     job_fn=count)

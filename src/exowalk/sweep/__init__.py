@@ -59,7 +59,7 @@ def run_sweep(base, axes: list[Axis], controllers: tuple[str, ...], out: Path, *
     except OSError as err:
         raise ExowalkError("--out", f"cannot create {out}: {err.strerror}") from None
     csv_path, json_path = out / CSV_NAME, out / JSON_NAME
-    done, keep = set(), []
+    done, keep, prev = set(), [], None
     if resume:
         prev = read_json(json_path)
         if prev is not None:
@@ -90,6 +90,10 @@ def run_sweep(base, axes: list[Axis], controllers: tuple[str, ...], out: Path, *
         "status": "running",
         "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+    if prev is not None:  # --resume: the earlier runs into this folder, oldest first
+        meta["previous_runs"] = [*prev.get("previous_runs", []), {
+            k: prev.get(k) for k in ("command", "backend", "workers", "status", "started_utc", "finished_utc",
+                                     "wall_s", "jobs")}]
     write_json(json_path, meta)
     writer = CsvWriter(csv_path, grid.paths, keep)
     ok = failed = 0
