@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import importlib
 
-MODULES: list[str] = []  # e.g. "exowalk.bench.planning"; each area adds its own line
-MODULES.append("exowalk.bench.control")
-MODULES.append("exowalk.bench.sim")
-MODULES.append("exowalk.bench.planning")
-MODULES.append("exowalk.bench.loop")
-MODULES.append("exowalk.bench.zmp")
-MODULES.append("exowalk.bench.sweep")
+# In data-flow order: planning, the multibody check, the controller, the closed loop, the
+# real-time loop, sweeps.
+MODULES: list[str] = [
+    "exowalk.bench.planning",
+    "exowalk.bench.zmp",
+    "exowalk.bench.control",
+    "exowalk.bench.sim",
+    "exowalk.bench.loop",
+    "exowalk.bench.sweep",
+]
 
 
 def run_all(quick: bool = False, only: list[str] | None = None) -> dict:
