@@ -30,8 +30,10 @@ def test_pd_never_nan(q, dq):
     c = PDController()
     tau = c.step(0.0, q, dq, Reference())
     assert np.isfinite(tau).all()
-    if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+    if not ((np.abs(q) < 1e6).all() and (np.abs(dq) < 1e6).all()):
         assert np.all(tau == 0.0) and c.signals()["input_fault"][0] == 1.0
+    else:
+        assert c.signals()["input_fault"][0] == 0.0
 
 
 def test_protocol():

@@ -3,8 +3,9 @@
 Gains (paper): K_cp = diag[250, 80, 250, 60, 250, 250] N m/rad,
 K_cd = diag[0.5, 0.6, 0.5, 0.2, 1, 1] N m s/rad, in joint order lhp, lkp, rhp, rkp, rhr, lhr.
 
-A non-finite measurement (NaN or inf in q or dq) is never turned into a torque: the step
-returns zero torque and raises the ``input_fault`` signal for that tick.
+A non-finite or absurd measurement (NaN, inf or |value| >= 1e6 in q or dq, as for ARC) is never
+turned into a torque: the step returns zero torque and raises the ``input_fault`` signal for
+that tick.
 """
 
 from __future__ import annotations
@@ -13,6 +14,9 @@ import numpy as np
 
 from exowalk.config.control import PDConfig
 from exowalk.planning.trajectory import Reference
+
+
+ABSURD = 1e6  # rad or rad/s: no encoder reads this
 
 
 class PDController:
@@ -33,7 +37,8 @@ class PDController:
         self._fault[0] = 0.0
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
-        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+        # NaN compares False, so this refuses non-finite and absurd (|x| >= 1e6) measurements alike.
+        if not ((np.abs(q) < ABSURD).all() and (np.abs(dq) < ABSURD).all()):
             self._tau[:] = 0.0
             self._fault[0] = 1.0
             return self._tau
