@@ -15,6 +15,8 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import ConvexHull
 
+from exowalk.analysis.figures_compare import PAPER_CLAIM
+from exowalk.analysis.figures_compare import verdict as ratio_verdict
 from exowalk.analysis.report import Section, Table
 from exowalk.joints import JOINTS
 
@@ -128,10 +130,14 @@ def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: st
                      f"max |phi-hat| = {pmax:.3f} (bound 1); share at the bound over the last tenth: "
                      f"{at_bound:.0%}", "agrees" if pmax <= 1.0 + 1e-12 else "DISAGREES"])
 
-    better = [j for j in JOINTS if m_arc["joints"][j]["rmse_deg"] < m_pd["joints"][j]["rmse_deg"]]
-    rows.append(["IV-B (Fig. 16): ARC tracks better than PD on LKP, LHR, RKP, RHR, similar on LHP, RHP",
-                 f"ARC has the lower RMSE on {', '.join(j.upper() for j in better) or 'no joint'}",
-                 "agrees" if set(better) >= {"lkp", "rkp", "lhr", "rhr"} else "DISAGREES"])
+    ratio = {j: m_arc["joints"][j]["rmse_deg"] / m_pd["joints"][j]["rmse_deg"] for j in JOINTS}
+    seen = {j: ratio_verdict(r) for j, r in ratio.items()}
+    agree = [j for j in JOINTS if seen[j] == PAPER_CLAIM[j]]
+    rows.append(["IV-B (Fig. 16): ARC and PD similar on LHP and RHP, ARC better on LKP, RKP, RHR, LHR",
+                 "RMSE ratio ARC/PD (better < 0.9 <= similar <= 1.1 < worse): "
+                 + ", ".join(f"{j.upper()} {ratio[j]:.2f} {seen[j]}" for j in JOINTS),
+                 "agrees" if len(agree) == len(JOINTS) else
+                 f"DISAGREES on {len(JOINTS) - len(agree)} of {len(JOINTS)} joints"])
     text = ["Each row sets a claim of the paper beside what this run measured. The simulation was "
             "not tuned to agree; where the verdict is DISAGREES, this run does not reproduce the claim."]
     return Section("The paper's claims beside this run", text=text,
