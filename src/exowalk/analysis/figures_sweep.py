@@ -32,10 +32,9 @@ def sweep_figure(csv_path: str | Path, png_path: str | Path) -> Path | None:
     import pandas as pd
     from matplotlib.ticker import NullFormatter
 
-    from exowalk.sweep.results import param_columns
-
     df = pd.read_csv(csv_path, dtype=str, keep_default_na=False)
-    params = param_columns(list(df.columns))
+    cols = list(df.columns)
+    params = cols[cols.index("job") + 1:cols.index("controller")]  # the swept paths (file contract)
     df = df[df["status"] == "ok"].copy()
     if df.empty:
         return None
