@@ -68,6 +68,20 @@ class ARCConfig(StrictModel):
     torque_limit: list[float] | None = Field(
         None, description="|tau| limit per joint [N m]; default: the plant's drive limit, if it has one"
     )
+    memory: Literal["time", "phase"] = Field(
+        "time", description="index of the repetitive memory phi_hat(t - T): controller tick since the "
+        "periodic start (the paper) or gait phase of the reference (survives a change of walking speed)"
+    )
+    phase_bins: int | None = Field(
+        None, description="bins of the phase memory per gait cycle (>= 2); default round(T / dt)"
+    )
+
+    @field_validator("phase_bins")
+    @classmethod
+    def _check_bins(cls, v: int | None) -> int | None:
+        if v is not None and v < 2:
+            raise ValueError(f"phase_bins must be at least 2, got {v}")
+        return v
 
     @field_validator("Lambda", "kappa", "alpha", "Gamma", "K_d")
     @classmethod

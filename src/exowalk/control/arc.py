@@ -19,9 +19,18 @@ periodic part), and over the first period the memory returns 0 (phi_hat = 0 on [
 The RBF input is x = [q_d, dq, ddq] with ddq a low-passed backward difference of dq (or the
 reference ddq_d, config ``ddq_source``). The applied (saturated) torque feeds the observer.
 
+Phase-indexed memory (config ``memory = "phase"``, beyond the paper): phi_hat(t - T) is
+replaced by the value stored at the reference's gait phase ``ref.phase`` the last time (an
+earlier cycle) that phase was visited, ``PhaseMemory`` of ``phase_bins`` bins (linear
+interpolation on read, nearest bin on write; ``control/memory.py``), so the learning follows
+the gait when the walking speed changes. Learning runs where ``ref.phase >= 0`` (the
+periodic part); a phase that is NaN or >= 1 is a reference fault. With a constant period and
+``phase_bins = T / dt`` it reproduces the time memory exactly.
+
 Variants (``control/variants.py``): ``arc`` (49) + RBF + observer; ``arc-partial`` (35) +
 RBF + observer; ``arc-noobserver`` (49) + RBF; ``rbf`` (tau1 only); ``arc-rlc`` (49) with the
-plain feedback, no RBF, no observer (an ablation).
+plain feedback, no RBF, no observer (an ablation); ``arc-phase``, ``arc-rlc-phase``: ``arc``,
+``arc-rlc`` with the phase-indexed memory.
 
 Safety: a non-finite or absurd (|value| > 1e6) q, dq or reference, or a non-finite result,
 gives zero torque and ``input_fault = 1`` for the tick, and no learned or filtered state is
@@ -38,7 +47,8 @@ import numpy as np
 from numba import njit
 
 from exowalk.config.control import ARCConfig
-from exowalk.control.memory import PeriodicMemory, mem_read, mem_write
+from exowalk.control.memory import (PM_CYCLE, PeriodicMemory, PhaseMemory, mem_read, mem_write,
+                                    phase_position, phase_read, phase_write)
 from exowalk.control.observer import h_term, md_diag, md_dot, observer_advance
 from exowalk.control.rbf import rbf_features, rbf_output, rbf_update
 from exowalk.control.saturation import s as s_fn
@@ -52,7 +62,9 @@ FAULT_BOUND = 1e6  # rad, rad/s, rad/s^2: any measurement beyond is a sensor fau
 # rows of the parameter matrix P (n_params, n)
 P_LAMBDA, P_AK, P_ALPHA, P_GAMMA, P_KD, P_PHI_LO, P_PHI_HI, P_TLIM, P_PHI, P_RHO = range(10)
 # entries of the scalar parameter vector S
-S_DT, S_INV2VAR, S_DDQ_GAIN, S_NINT, S_FRAC, S_TLEARN, S_LAW, S_OBS, S_RBF, S_SMODE, S_DDQMODE = range(11)
+(S_DT, S_INV2VAR, S_DDQ_GAIN, S_NINT, S_FRAC, S_TLEARN, S_LAW, S_OBS, S_RBF, S_SMODE, S_DDQMODE,
+ S_MEM) = range(12)
+MEM_TIME, MEM_PHASE = 0, 1
 # rows of the state matrix (4, n); row ST_MISC holds [started, t_start, 0...]
 ST_RHAT, ST_DQPREV, ST_DDQ, ST_MISC = range(4)
 # rows of the scratch matrix
@@ -83,21 +95,48 @@ def _learn_tick(t: float, S: np.ndarray) -> int:
 
 
 @njit(cache=True)
+def _mem_get(S, mem, k, pbuf, pstamp, pstate, x, out):
+    if S[S_MEM] == MEM_PHASE:
+        phase_read(pbuf, pstamp, x, pstate[PM_CYCLE], out)
+    else:
+        mem_read(mem, k, int(S[S_NINT]), S[S_FRAC], out)
+
+
+@njit(cache=True)
+def _mem_put(S, mem, k, pbuf, pstamp, pstate, x, value):
+    if S[S_MEM] == MEM_PHASE:
+        phase_write(pbuf, pstamp, x, pstate[PM_CYCLE], value)
+    else:
+        mem_write(mem, k, value)
+
+
+@njit(cache=True)
 def arc_step_kernel(
     t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray,
     P: np.ndarray, S: np.ndarray, C: np.ndarray, beta: np.ndarray, mem: np.ndarray,
     st: np.ndarray, tmp: np.ndarray, wx: np.ndarray, tau: np.ndarray, sig: np.ndarray,
+    phase: float, pbuf: np.ndarray, pstamp: np.ndarray, pstate: np.ndarray,
 ) -> None:
-    """One controller tick (see the module docstring); writes ``tau`` and ``sig``."""
+    """One controller tick (see the module docstring); writes ``tau`` and ``sig``.
+
+    ``phase`` and the ``PhaseMemory`` arrays are used only with ``S[S_MEM] == MEM_PHASE``."""
     n = tau.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or qd.shape[0] != n or dqd.shape[0] != n or ddqd.shape[0] != n:
         raise ValueError("q, dq and the reference must have one value per joint")
     dt = S[S_DT]
     law = int(S[S_LAW])
     t_ok = abs(t) < 1e12
-    k = _learn_tick(t, S) if t_ok else -1
+    x_ph = 0.0
+    phase_bad = False
+    if S[S_MEM] == MEM_PHASE:  # learning wherever the reference has a gait phase
+        phase_bad = not (phase < 1.0)  # NaN too
+        k = 0 if (law != LAW_NONE and not phase_bad and phase >= 0.0) else -1
+        if k >= 0:
+            x_ph = phase_position(phase, pbuf.shape[1], pstate)
+    else:
+        k = _learn_tick(t, S) if t_ok else -1
     phit = tmp[T_PHIT]
-    fault = not t_ok or _bad(q) or _bad(dq) or _bad(qd) or _bad(dqd) or _bad(ddqd)
+    fault = not t_ok or phase_bad or _bad(q) or _bad(dq) or _bad(qd) or _bad(dqd) or _bad(ddqd)
 
     if not fault:
         if st[ST_MISC, 0] == 0.0:  # first tick: start the filters and the observer
@@ -136,7 +175,7 @@ def arc_step_kernel(
                 nn[i] = 0.0
         # repetitive learning: phi_hat(t) from phi_hat(t - T)
         if k >= 0:
-            mem_read(mem, k, int(S[S_NINT]), S[S_FRAC], phit)
+            _mem_get(S, mem, k, pbuf, pstamp, pstate, x_ph, phit)
         else:
             for i in range(n):
                 phit[i] = 0.0
@@ -169,10 +208,10 @@ def arc_step_kernel(
             sig[G_TAU2, i] = 0.0
             sig[G_SAT, i] = 0.0
         if k >= 0:  # keep the memory one period long: carry last period's value forward
-            mem_read(mem, k, int(S[S_NINT]), S[S_FRAC], phit)
+            _mem_get(S, mem, k, pbuf, pstamp, pstate, x_ph, phit)
             for i in range(n):
                 sig[G_PHI, i] = sat(phit[i], P[P_PHI_LO, i], P[P_PHI_HI, i]) if law == LAW_FULL else phit[i]
-            mem_write(mem, k, sig[G_PHI])
+            _mem_put(S, mem, k, pbuf, pstamp, pstate, x_ph, sig[G_PHI])
         return
 
     # commit: torque, learning, observer, filters, signals
@@ -192,7 +231,7 @@ def arc_step_kernel(
     if S[S_RBF] != 0.0:  # (50), explicit Euler; also the weight norms
         rbf_update(beta, w, z, P[P_ALPHA], P[P_PHI], P[P_RHO], dt, sig[G_BNORM])
     if k >= 0:
-        mem_write(mem, k, sig[G_PHI])
+        _mem_put(S, mem, k, pbuf, pstamp, pstate, x_ph, sig[G_PHI])
     if S[S_OBS] != 0.0:  # (54) with the applied torque
         mddot, h, phat, q1 = tmp[T_MDDOT], tmp[T_H], tmp[T_PHAT], tmp[T_Q1]
         md_dot(q, dq, mddot)
@@ -226,6 +265,9 @@ class ARCController:
     law : ``"full"`` (49), ``"partial"`` (35) or ``"none"`` (no tau2).
     observer, rbf : use the observer (51)-(55) / the RBF term of (48).
     torque_limit : |tau| bound per joint [N m] (``None``: unbounded).
+    memory : ``"time"`` (the paper's phi_hat(t - T), by tick since ``t_learn``) or ``"phase"``
+        (by the reference's gait phase, ``cfg.phase_bins`` bins, default ``round(period / dt)``);
+        ``None``: ``cfg.memory``.
     """
 
     def __init__(
@@ -241,6 +283,7 @@ class ARCController:
         rbf: bool = True,
         torque_limit=None,
         name: str = "arc",
+        memory: str | None = None,
     ):
         cfg = cfg or ARCConfig()
         self.name = name
@@ -265,7 +308,19 @@ class ARCController:
         self.dt = float(dt)
         self.period = float(period)
         self.t_learn = float(t_learn)
-        self.memory = PeriodicMemory(period / dt, n)
+        self.memory_kind = cfg.memory if memory is None else memory
+        if self.memory_kind not in ("time", "phase"):
+            raise ExowalkError("control.arc.memory", f"must be 'time' or 'phase', got {self.memory_kind!r}")
+        if self.memory_kind == "time":
+            self.memory = PeriodicMemory(period / dt, n)
+            n_int, frac = self.memory.n_int, self.memory.frac
+            self._tbuf = self.memory.buf
+            self._pm = PhaseMemory(2, n)  # unused placeholder arrays for the kernel
+        else:
+            bins = cfg.phase_bins if cfg.phase_bins is not None else int(round(period / dt))
+            self.memory = self._pm = PhaseMemory(bins, n)
+            n_int, frac = 0, 0.0
+            self._tbuf = np.zeros((1, n))  # unused placeholder
         a = np.asarray(cfg.alpha)
         self._P = np.vstack([
             cfg.Lambda, np.asarray(cfg.kappa) / a, a, cfg.Gamma, cfg.K_d,
@@ -275,10 +330,11 @@ class ARCController:
         tau_f = 1.0 / (2.0 * math.pi * cfg.ddq_cutoff_hz)
         self._S = np.array([
             self.dt, 1.0 / (2.0 * cfg.variance), self.dt / (tau_f + self.dt),
-            self.memory.n_int, self.memory.frac, self.t_learn,
+            n_int, frac, self.t_learn,
             laws[law], float(observer), float(rbf),
             0.0 if cfg.s_signal == "time" else 1.0,
             0.0 if cfg.ddq_source == "filtered" else 1.0,
+            MEM_TIME if self.memory_kind == "time" else MEM_PHASE,
         ], dtype=np.float64)
         self._C = np.ascontiguousarray(centres.T)  # (3n, l): kernels keep the node index last
         self._beta = np.empty((n, centres.shape[0]))  # beta_i as rows
@@ -295,6 +351,7 @@ class ARCController:
     def reset(self) -> None:
         self._beta[:] = self.cfg.beta0
         self.memory.reset()
+        self._pm.reset()
         self._st[:] = 0.0
         self._tmp[:] = 0.0
         self._wx[:] = 0.0
@@ -303,15 +360,17 @@ class ARCController:
         self._sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(self._beta.shape[1])
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
+        pm = self._pm
         try:
             arc_step_kernel(t, q, dq, ref.q, ref.dq, ref.ddq, self._P, self._S, self._C,
-                            self._beta, self.memory.buf, self._st, self._tmp, self._wx,
-                            self._tau, self._sig)
+                            self._beta, self._tbuf, self._st, self._tmp, self._wx,
+                            self._tau, self._sig, ref.phase, pm.buf, pm.stamp, pm.state)
         except Exception:  # lists, ints, odd layouts: convert once and retry (slow path)
             f = lambda x: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))  # noqa: E731
             arc_step_kernel(float(t), f(q), f(dq), f(ref.q), f(ref.dq), f(ref.ddq), self._P, self._S,
-                            self._C, self._beta, self.memory.buf, self._st, self._tmp, self._wx,
-                            self._tau, self._sig)
+                            self._C, self._beta, self._tbuf, self._st, self._tmp, self._wx,
+                            self._tau, self._sig, float(getattr(ref, "phase", -1.0)), pm.buf, pm.stamp,
+                            pm.state)
         return self._tau
 
     def signals(self) -> dict[str, np.ndarray]:

@@ -99,3 +99,101 @@ class PeriodicMemory:
 
     def write(self, k: int, value: np.ndarray) -> None:
         mem_write(self.buf, int(k), np.ascontiguousarray(value, dtype=np.float64))
+
+
+# -- memory indexed by gait phase (beyond the paper) ------------------------------------------
+#
+# ``PhaseMemory`` holds ``B`` bins over one gait cycle, bin b at phase b / B. The controller
+# reads phi_hat at the phase p in [0, 1) of the reference (position x = p B, snapped to the
+# nearest bin within 1e-6 bins) by linear interpolation between bins floor(x) and floor(x) + 1
+# (mod B), and writes the new phi_hat into the nearest bin round(x) (mod B). So each bin holds
+# the value written the last time its phase was visited, whatever the walking speed.
+#
+# "Last time" means in an earlier cycle: a bin already written in the current cycle is read
+# at the value it had before (its previous visit), never at this cycle's. Without this, when a
+# cycle has more ticks than bins (slower walking) a tick would read the bin written one tick
+# before, and the repetitive law would become a fast integrator of z inside the cycle instead
+# of a correction one period later. Each bin therefore keeps two rows, its last value ``cur``
+# and the value before, ``old``, with the cycle ``stamp`` of its last write; cycles are counted
+# by the kernel at each wrap of the phase (x falling by B / 2 or more). Before its first
+# visit a bin holds 0 (phi_hat = 0 on [-T, 0]).
+#
+# With a constant period and B = T / dt every tick lands on one bin, each bin is visited once a
+# cycle, and read / write are exactly the time memory's ``m(k - P)`` / ``m(k)``.
+
+_BIN_SNAP = 1e-6  # a position within this many bins of a whole bin is that bin
+PM_LAST, PM_CYCLE = 0, 1  # entries of PhaseMemory.state
+
+
+@njit(cache=True)
+def phase_position(phase: float, bins: int, state: np.ndarray) -> float:
+    """Bin position of ``phase`` (snapped), advancing the cycle count at a wrap."""
+    x = phase * bins
+    r = math.floor(x + 0.5)
+    if abs(x - r) < _BIN_SNAP:
+        x = r
+    if x >= bins:
+        x -= bins
+    if x <= state[PM_LAST] - 0.5 * bins:
+        state[PM_CYCLE] += 1.0
+    state[PM_LAST] = x
+    return x
+
+
+@njit(cache=True)
+def _bin_value(buf: np.ndarray, stamp: np.ndarray, b: int, cycle: float, i: int) -> float:
+    return buf[1, b, i] if stamp[b] == cycle else buf[0, b, i]
+
+
+@njit(cache=True)
+def phase_read(buf: np.ndarray, stamp: np.ndarray, x: float, cycle: float, out: np.ndarray) -> None:
+    """``out`` = the memory at bin position ``x``, linear between neighbouring bins."""
+    bins = buf.shape[1]
+    b0 = int(math.floor(x))
+    w = x - b0
+    b0 = b0 % bins
+    n = out.shape[0]
+    if w == 0.0:
+        for i in range(n):
+            out[i] = _bin_value(buf, stamp, b0, cycle, i)
+        return
+    b1 = (b0 + 1) % bins
+    for i in range(n):
+        out[i] = (1.0 - w) * _bin_value(buf, stamp, b0, cycle, i) + w * _bin_value(buf, stamp, b1, cycle, i)
+
+
+@njit(cache=True)
+def phase_write(buf: np.ndarray, stamp: np.ndarray, x: float, cycle: float, value: np.ndarray) -> None:
+    """Store ``value`` in the bin nearest to ``x``; its previous value is kept as ``old``."""
+    bins = buf.shape[1]
+    b = int(math.floor(x + 0.5)) % bins
+    n = value.shape[0]
+    if stamp[b] != cycle:  # first write of this cycle: the last value becomes the old one
+        for i in range(n):
+            buf[1, b, i] = buf[0, b, i]
+        stamp[b] = cycle
+    for i in range(n):
+        buf[0, b, i] = value[i]
+
+
+class PhaseMemory:
+    """``bins`` values per gait cycle for ``n`` signals: ``buf[0]`` last, ``buf[1]`` previous."""
+
+    def __init__(self, bins: int, n: int):
+        bins = int(bins)
+        if bins < 2:
+            raise ExowalkError("control.arc.phase_bins", f"must be >= 2, got {bins}")
+        self.bins = bins
+        self.buf = np.zeros((2, bins, int(n)))
+        self.stamp = np.full(bins, -1.0)
+        self.state = np.zeros(2)  # [last bin position, cycle count]
+
+    def reset(self) -> None:
+        self.buf[:] = 0.0
+        self.stamp[:] = -1.0
+        self.state[:] = 0.0
+
+    @property
+    def values(self) -> np.ndarray:
+        """(bins, n): each bin's last written value (a view)."""
+        return self.buf[0]

@@ -8,10 +8,15 @@ name               repetitive law              observer  RBF
 ``arc-noobserver`` fully saturated (49)        no        yes
 ``rbf``            none (tau1 of (48) only)    no        yes
 ``arc-rlc``        fully saturated (49)        no        no
+``arc-phase``      fully saturated (49)        yes       yes
+``arc-rlc-phase``  fully saturated (49)        no        no
 =================  ==========================  ========  =====
 
 ``arc-rlc`` (tau = -alpha^-1 kappa z - phi_hat^T s) is not one of the paper's designs: it is the
 ablation that isolates the repetitive learning from the RBF network and the observer.
+The ``-phase`` variants index the repetitive memory by the reference's gait phase instead of
+the time since the periodic start (beyond the paper; ``control.arc.memory = "phase"`` does
+the same for any variant), so the learning survives a change of walking speed.
 
 Every variant reads its gains from ``control.arc``; the period T and the start of the
 periodic cycle come from the planned trajectory, the RBF centres are placed on its cycle,
@@ -28,6 +33,8 @@ VARIANTS: dict[str, dict] = {
     "arc-noobserver": {"law": "full", "observer": False, "rbf": True},
     "rbf": {"law": "none", "observer": False, "rbf": True},
     "arc-rlc": {"law": "full", "observer": False, "rbf": False},
+    "arc-phase": {"law": "full", "observer": True, "rbf": True, "memory": "phase"},
+    "arc-rlc-phase": {"law": "full", "observer": False, "rbf": False, "memory": "phase"},
 }
 
 

@@ -391,6 +391,7 @@ class RealtimeLoop:
                     np.multiply(delta, ds / ramp_T, out=ref.dq)
                     np.multiply(delta, dds / (ramp_T * ramp_T), out=ref.ddq)
                     ref.t = 0.0
+                    ref.phase = -1.0  # no gait phase during the ramp
                     t_gait = 0.0
                 else:
                     if phase == RAMP:

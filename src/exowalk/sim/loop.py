@@ -1,6 +1,6 @@
 """The closed loop: a controller at ``cfg.control.rate_hz`` over the MuJoCo plant.
 
-Tick k (t_k = k / rate): read the measured state, fill the reference q_d(t_k), call
+Tick k (t_k = k / rate): read the measured state, fill the reference q_d(t_k) (and its gait phase), call
 ``controller.step(t_k, q, dq, ref)``, saturate and apply the torque, log, and advance the
 plant one period with the torque held (zero-order hold). Row k of the log holds the state the
 controller saw at t_k and the torque applied over [t_k, t_{k+1}). The initial state is
@@ -21,7 +21,7 @@ import numpy as np
 from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS, N_JOINTS
-from exowalk.planning.trajectory import JointTrajectory, Reference
+from exowalk.planning.trajectory import JointTrajectory, Reference, gait_phase_array
 from exowalk.sim import _kernels as K
 from exowalk.sim.plant import MujocoPlant
 
@@ -90,6 +90,8 @@ def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndar
     """
     tr = trajectory
     t = np.asarray(t, dtype=np.float64)
+    if not isinstance(tr, JointTrajectory):  # e.g. a SpeedSchedule: anything with sample_into
+        return _sampled_table(tr, t)
     start = tr.duration - tr.period
     tw = np.where(t <= tr.duration, t, start + np.mod(t - start, tr.period))
     x = tw / tr.dt
@@ -99,6 +101,10 @@ def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndar
         k = np.where(s > 0.5, i + 1, i)
         k = np.minimum(k, tr.n_samples - 1)
         return tr.q[k].copy(), tr.dq[k].copy(), tr.ddq[k].copy()
+    return _sampled_table(tr, t)
+
+
+def _sampled_table(tr, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = len(t)
     out = (np.zeros((n, N_JOINTS)), np.zeros((n, N_JOINTS)), np.zeros((n, N_JOINTS)))
     ref = Reference()
@@ -106,6 +112,14 @@ def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndar
         tr.sample_into(float(t[m]), ref)
         out[0][m], out[1][m], out[2][m] = ref.q, ref.dq, ref.ddq
     return out
+
+
+def phase_table(trajectory, t: np.ndarray) -> np.ndarray:
+    """The gait phase ``Reference.phase`` at times ``t``, equal to what ``sample_into`` writes."""
+    t = np.asarray(t, dtype=np.float64)
+    if isinstance(trajectory, JointTrajectory):
+        return gait_phase_array(t, trajectory.periodic_start, trajectory.period)
+    return np.array([trajectory.phase(float(x)) for x in t])
 
 
 def _progress(enabled: bool, n: int):
@@ -147,6 +161,7 @@ def simulate(
 
     t = np.arange(n) * dt
     QD, DQD, DDQD = reference_table(trajectory, t)
+    PHASE = phase_table(trajectory, t).tolist()  # Python floats: ref.phase = PHASE[k] allocates nothing
     Q = np.zeros((n, N_JOINTS))
     DQ = np.zeros((n, N_JOINTS))
     TAU = np.zeros((n, N_JOINTS))
@@ -172,6 +187,7 @@ def simulate(
         for k in range(n):
             tk = k * dt
             ref.t = tk
+            ref.phase = PHASE[k]
             load_row(k, QD, DQD, DDQD, rq, rdq, rddq)
             store_state(k, qt, dqt, Q, DQ)
             tau = step(tk, qm, dqm, ref)
