@@ -1,4 +1,5 @@
-"""Controller step time: ``arc`` (256 RBF nodes, six joints) and ``pd``, called from Python
+"""Controller step time: ``arc`` (256 RBF nodes, six joints), ``arc-phase`` (the same with
+the memory indexed by gait phase, 5200 bins) and ``pd``, called from Python
 once per tick the way the 1 kHz loop calls them (reference sampled, then ``step``).
 
 The reference is a synthetic periodic gait-like cycle of the paper's stretched period
@@ -60,7 +61,7 @@ def run(quick: bool = False) -> dict:
     cfg = ExowalkConfig()
     traj = _cycle(1.0 / cfg.control.rate_hz)
     figures: dict = {}
-    for name in ("arc", "pd"):
+    for name in ("arc", "arc-phase", "pd"):
         ctrl = make_controller(name, cfg, traj)
         us, first_ms = _time_steps(ctrl, traj, steps)
         key = name.replace("-", "_")
