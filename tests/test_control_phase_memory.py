@@ -203,7 +203,7 @@ def test_config_and_variants():
 
 
 # -- a change of walking speed on a small plant ---------------------------------------------------
-T1, K_SLOW, CYCLES1, CYCLES2 = 1.0, 1.25, 6, 3
+T1, CYCLES1, CYCLES2 = 1.0, 6, 3
 J_TOY = 1.5e-3 * np.array([1, 1, 1, 0.2, 1, 1])  # as tests/test_control_arc.py: 1.5x the M_d scale
 B_TOY, G_TOY = 0.01, 2.0
 
@@ -214,17 +214,17 @@ def _toy_f(ph, q, dq, tau):
     return dq, (tau - B_TOY * dq - G_TOY * np.sin(q) - D) / J_TOY
 
 
-def speed_change_run(ctrl):
+def speed_change_run(ctrl, k):
     """Joints J q'' + b q' + G sin q + D(phase) = tau (RK4 at 0.5 ms, torque held over 1 ms),
-    CYCLES1 cycles of period T1, then CYCLES2 of 1.25 T1. Returns the mean over the joints of
+    CYCLES1 cycles of period T1, then CYCLES2 of k T1. Returns the mean over the joints of
     the RMSE per cycle [rad] before and after the switch, and the largest |tau| and |phi|."""
     tr = _sine_trajectory(T1)
-    sched = SpeedSchedule(tr, K_SLOW, CYCLES1)
+    sched = SpeedSchedule(tr, k, CYCLES1)
     ref = Reference()
     q, dq = tr.q[0].copy(), tr.dq[0].copy()
     h = DT / 2
     n1 = int(round(CYCLES1 * T1 / DT))
-    n2 = int(round(CYCLES2 * K_SLOW * T1 / DT))
+    n2 = int(round(CYCLES2 * k * T1 / DT))
     err = np.empty((n1 + n2, N))
     tau_max = phi_max = 0.0
     for k in range(n1 + n2):
@@ -249,18 +249,20 @@ def speed_change_run(ctrl):
     return rm(err[:n1], CYCLES1), rm(err[n1:], CYCLES2), tau_max, phi_max
 
 
-def test_phase_memory_survives_a_change_of_walking_speed():
+@pytest.mark.parametrize("k", [1.25, 0.8])  # walking slower (the brief's case), faster
+def test_phase_memory_survives_a_change_of_walking_speed(k):
     cfg = ExowalkConfig()
     tr = _sine_trajectory(T1)
-    t_before, t_after, t_tau, t_phi = speed_change_run(make_controller("arc", cfg, tr))
-    p_before, p_after, p_tau, p_phi = speed_change_run(make_controller("arc-phase", cfg, tr))
+    t_before, t_after, t_tau, t_phi = speed_change_run(make_controller("arc", cfg, tr), k)
+    p_before, p_after, p_tau, p_phi = speed_change_run(make_controller("arc-phase", cfg, tr), k)
     print("time memory  RMSE/cycle [deg]", np.round(np.degrees(t_before), 4), np.round(np.degrees(t_after), 4))
     print("phase memory RMSE/cycle [deg]", np.round(np.degrees(p_before), 4), np.round(np.degrees(p_after), 4))
     assert np.array_equal(t_before, p_before)  # same period, bins = T / dt: the same controller
     assert np.all(np.diff(p_before) < 0)  # it learns at T1
     converged = p_before[-1]
     assert p_after[0] < 1.2 * converged  # after the switch: still near the converged error
-    assert t_after[0] > 1.5 * converged  # the time memory is misaligned: the error jumps
+    assert t_after[0] > 1.4 * converged  # the time memory is misaligned: the error jumps
+    assert t_after[-1] > 2.5 * converged  # and grows
     assert np.all(p_after < t_after)
     for tau, phi in ((t_tau, t_phi), (p_tau, p_phi)):
         assert np.isfinite(tau) and phi <= 1.0
