@@ -129,7 +129,7 @@ def arc_step_kernel(
     x_ph = 0.0
     phase_bad = False
     if S[S_MEM] == MEM_PHASE:  # learning wherever the reference has a gait phase
-        phase_bad = not (phase < 1.0)  # NaN too
+        phase_bad = law != LAW_NONE and not (phase < 1.0)  # NaN too; unused without a law
         k = 0 if (law != LAW_NONE and not phase_bad and phase >= 0.0) else -1
         if k >= 0:
             x_ph = phase_position(phase, pbuf.shape[1], pstate)
