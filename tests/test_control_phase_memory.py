@@ -266,3 +266,16 @@ def test_phase_memory_survives_a_change_of_walking_speed(k):
     assert np.all(p_after < t_after)
     for tau, phi in ((t_tau, t_phi), (p_tau, p_phi)):
         assert np.isfinite(tau) and phi <= 1.0
+
+
+def test_simulate_follows_a_speed_schedule():
+    from exowalk.sim.loop import simulate
+
+    tr = _sine_trajectory(0.3, start=0.05)
+    sched = SpeedSchedule(tr, 1.25, 2)
+    cfg = ExowalkConfig()
+    log = simulate(cfg, make_controller("arc-phase", cfg, tr), sched, duration=1.2)
+    for k in (0, 400, 649, 650, 651, 1199):  # t_switch = 0.65 s
+        q, dq, _ = sched.sample(log.t[k])
+        assert np.array_equal(log.qd[k], q) and np.array_equal(log.dqd[k], dq)
+    assert np.isfinite(log.tau).all() and np.abs(log.signals["phi"]).max() <= 1.0
