@@ -13,7 +13,7 @@ from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_du
 @app.command("simulate")
 def simulate(
     out: OutOpt,
-    controller: Annotated[str, typer.Option("--controller", help="pd, arc, arc-partial, arc-noobserver, rbf, arc-rlc.")] = "pd",
+    controller: Annotated[str, typer.Option("--controller", help="pd, arc, arc-partial, arc-noobserver, rbf, arc-rlc, arc-phase, arc-rlc-phase.")] = "pd",
     duration: DurationOpt = None,
     seed: SeedOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,
