@@ -242,19 +242,14 @@ class CanopenBus:
         now = time.monotonic()
         np.less(now - self._hb, self.cc.heartbeat_timeout_ms * 1e-3, out=out.alive)
         sw = self._sw
-        np.equal(sw & 0x4F, 0x08, out=out.fault)  # Fault
-        out.fault |= (sw & 0x4F) == 0x0F  # or Fault reaction active
+        c4.statusword_flags(sw, out.fault, out.enabled)
         out.fault |= self._emcy != 0  # or an EMCY not yet reset (it comes without waiting for a SYNC)
-        np.equal(sw & 0x6F, 0x27, out=out.enabled)
         out.error_code[:] = np.where(out.fault, self._emcy, 0)
         out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
         return out
 
     def write(self, tau: np.ndarray) -> None:
-        if self._state_cw == c4.CW_ENABLE_OPERATION:
-            self.scaling.permille(tau, out=self._permille)
-        else:  # quick stop or disabled: no torque demand
-            self._permille[:] = 0
+        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
         self._cw[:] = self._state_cw
         self._cycle()
 

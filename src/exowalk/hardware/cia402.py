@@ -121,6 +121,23 @@ def decode_statusword(sw: int) -> State:
     return State.UNKNOWN
 
 
+def statusword_flags(sw: np.ndarray, fault: np.ndarray, enabled: np.ndarray) -> None:
+    """Per drive, in place: ``fault`` (Fault or Fault reaction active) and ``enabled``
+    (Operation enabled) from the statuswords ``sw`` (the masks of ``_DECODE``)."""
+    np.equal(sw & 0x4F, 0x08, out=fault)
+    fault |= (sw & 0x4F) == 0x0F
+    np.equal(sw & 0x6F, 0x27, out=enabled)
+
+
+def torque_demand(state_cw: int, tau: np.ndarray, scaling: "Scaling", out: np.ndarray) -> None:
+    """Target torque [per mille] to send: ``tau`` scaled while the host asks for Operation
+    enabled, zero under quick stop or disable (no torque demand then)."""
+    if state_cw == CW_ENABLE_OPERATION:
+        scaling.permille(tau, out=out)
+    else:
+        out[:] = 0
+
+
 def next_controlword(state: State, target: State, last_cw: int = 0) -> int:
     """Controlword for the next single transition from ``state`` toward ``target``.
 

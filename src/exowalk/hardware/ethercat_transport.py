@@ -204,18 +204,13 @@ class EthercatBus:
         self._fresh = False
         out.alive[:] = self._op
         sw = self._sw
-        np.equal(sw & 0x4F, 0x08, out=out.fault)
-        out.fault |= (sw & 0x4F) == 0x0F
-        np.equal(sw & 0x6F, 0x27, out=out.enabled)
+        c4.statusword_flags(sw, out.fault, out.enabled)
         out.error_code[:] = np.where(out.fault, self._err, 0)
         out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
         return out
 
     def write(self, tau: np.ndarray) -> None:
-        if self._state_cw == c4.CW_ENABLE_OPERATION:
-            self.scaling.permille(tau, out=self._permille)
-        else:  # quick stop or disabled: no torque demand
-            self._permille[:] = 0
+        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
         self._cw[:] = self._state_cw
         self._exchange()
         if not self._wkc_ok:
