@@ -40,4 +40,4 @@ def test_reproduce_short_walk(tmp_path):
     assert len(rows) >= 5
     for row in rows:
         verdict = re.findall(r"<td>(.*?)</td>", row, flags=re.S)[-1]
-        assert verdict in ("agrees", "plausible") or verdict.startswith(("DISAGREES", "bounded", "not judged")), verdict
+        assert verdict.startswith(("agrees", "plausible", "DISAGREES", "bounded", "not judged")), verdict

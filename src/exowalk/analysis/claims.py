@@ -9,6 +9,7 @@ and whether they agree; a disagreement is stated plainly.
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -93,10 +94,23 @@ def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: st
     rng = meta.get("joint_ranges", {})
     hip = max(rng.get(j, {}).get("max_deg", 0) for j in ("lhp", "rhp"))
     knee = max(rng.get(j, {}).get("max_deg", 0) for j in ("lkp", "rkp"))
+    verdict = "plausible" if hip < 40 and knee < 75 else "DISAGREES"
+    speed_text = ""
+    cfg_file = plan_dir / "config.toml"
+    if cfg_file.is_file() and all("max_speed_rad_s" in r for r in rng.values()):
+        drive = tomllib.loads(cfg_file.read_text()).get("plant", {}).get("drive", {})
+        if "max_motor_speed_rpm" in drive and "ratio" in drive:
+            vlim = 2 * np.pi * drive["max_motor_speed_rpm"] / 60 / drive["ratio"]
+            j_fast = max(rng, key=lambda j: rng[j]["max_speed_rad_s"])
+            v = rng[j_fast]["max_speed_rad_s"]
+            speed_text = (f"; peak joint speed {v:.2f} rad/s ({j_fast.upper()}, t = "
+                          f"{rng[j_fast]['t_max_speed_s']:.2f} s) against the drive's {vlim:.2f} rad/s")
+            if v > vlim and verdict == "plausible":
+                verdict = "plausible, but faster than the paper's motors allow"
     rows.append(["IV-B: the planned trajectory is suitable for walking",
                  f"hip flexion up to {hip:.1f} deg, knee up to {knee:.1f} deg "
-                 "(human level walking: hip about +23 deg, knee about 67 deg in swing)",
-                 "plausible" if hip < 40 and knee < 75 else "DISAGREES"])
+                 "(human level walking: hip about +23 deg, knee about 67 deg in swing)" + speed_text,
+                 verdict])
 
     last = {j: _cycle_rmse(m_arc, j) for j in JOINTS}
     bounded = all(len(v) >= 2 and np.isfinite(v[-1]) for v in last.values())

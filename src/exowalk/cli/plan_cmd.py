@@ -58,6 +58,14 @@ def plan(
         f"{j} [{r['min_deg']:.1f}, {r['max_deg']:.1f}]" for j, r in m["joint_ranges"].items()
     )
     typer.echo(f"joint ranges (deg): {rng}")
+    from exowalk.model.drive import drive_params
+
+    vlim = drive_params(cfg.plant.drive).speed_limit
+    for j, r in m["joint_ranges"].items():
+        if r["max_speed_rad_s"] > vlim:
+            typer.echo(f"warning: {j} reaches {r['max_speed_rad_s']:.2f} rad/s at t = {r['t_max_speed_s']:.2f} s, "
+                       f"above the drive's {vlim:.2f} rad/s ({cfg.plant.drive.max_motor_speed_rpm:g} r/min / "
+                       f"{cfg.plant.drive.ratio:g}); a larger gait.stretch slows the gait", err=True)
     if zmp_check:
         import json
 

@@ -137,7 +137,9 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
         sig, q, dq, ddq = _mirror_half(sig, (q, dq, ddq), t[:i_end], s0, nc // 2, 0.5 * stride)
     else:
         sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k)
-    q_range = (q.min(axis=0), q.max(axis=0), float(sig["pelvis_z"].min()), float(sig["pelvis_z"].max()))
+    speed = np.abs(dq)
+    q_range = (q.min(axis=0), q.max(axis=0), float(sig["pelvis_z"].min()), float(sig["pelvis_z"].max()),
+               speed.max(axis=0), t[:len(dq)][speed.argmax(axis=0)])
     if i_end < n:
         sig, q, dq, ddq = _tile(sig, (q, dq, ddq), t, s0, nc, stride)
     traj = JointTrajectory(g.dt, q, dq, ddq, period, periodic_start)
@@ -340,8 +342,9 @@ def _meta(cfg, fs: Footsteps, w, b, k, q_range, period, periodic_start, t_end) -
             "dcm_end_x": float(fs.zeta_E[i, 0]),
             "dcm_end_y": float(fs.zeta_E[i, 1]),
         })
-    qmin, qmax, zmin, zmax = q_range
-    ranges = {j: {"min_deg": float(np.rad2deg(qmin[i])), "max_deg": float(np.rad2deg(qmax[i]))}
+    qmin, qmax, zmin, zmax, vmax, tvmax = q_range
+    ranges = {j: {"min_deg": float(np.rad2deg(qmin[i])), "max_deg": float(np.rad2deg(qmax[i])),
+                  "max_speed_rad_s": float(vmax[i]), "t_max_speed_s": float(tvmax[i])}
               for i, j in enumerate(JOINTS)}
     return {
         "omega": w,
