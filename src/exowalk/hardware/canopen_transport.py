@@ -36,6 +36,7 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware import cia402 as c4
+from exowalk.hardware.cia402_host import CiA402Host
 from exowalk.hardware.bus import JointState
 from exowalk.joints import JOINTS, N_JOINTS
 
@@ -63,36 +64,28 @@ def bus_load(period: float, n_drives: int = N_JOINTS, bitrate: int = 1_000_000, 
     return bits / bitrate / period
 
 
-class CanopenBus:
+class CanopenBus(CiA402Host):
+    field = "hardware.canopen"
     name = "canopen"
 
     def __init__(self, hw: HardwareConfig, q0: np.ndarray | None = None, sim_kw: dict | None = None):
         import canopen  # noqa: F401  (fail early with a clear message if absent)
 
+        super().__init__(hw)
         self.hw = hw
         self.cc = hw.canopen
-        self.period = hw.period
         self.ids = list(self.cc.node_ids)
-        self.scaling = c4.Scaling.from_config(hw.drive)
         self.q0 = np.zeros(N_JOINTS) if q0 is None else np.asarray(q0, dtype=np.float64)
         self.sim_kw = sim_kw or {}
         self.sim = None
         self.network = None
         self.nodes = []
         n = N_JOINTS
-        self._sw = np.zeros(n, dtype=np.int64)
-        self._pos = np.zeros(n, dtype=np.int64)
-        self._vel = np.zeros(n, dtype=np.int64)
-        self._trq = np.zeros(n, dtype=np.int64)
-        self._di = np.zeros(n, dtype=np.int64)
         self._seq = np.zeros(n, dtype=np.int64)
         self._seen = np.zeros(n, dtype=np.int64)
         self._hb = np.zeros(n)
         self._emcy = np.zeros(n, dtype=np.int64)
-        self._cw = np.full(n, c4.CW_DISABLE_VOLTAGE, dtype=np.int64)
-        self._permille = np.zeros(n, dtype=np.int64)
         self._rpdo_cob = [0x200 + i for i in self.ids]
-        self._state_cw = c4.CW_ENABLE_OPERATION
         self.load = bus_load(self.period, len(self.ids), self.cc.bitrate)
         if self.load > 1.0:
             need = bus_load(1.0, len(self.ids), self.cc.bitrate)
@@ -212,20 +205,11 @@ class CanopenBus:
         self._hb[self._index[cob & 0x7F]] = time.monotonic()
 
     # -- JointBus -------------------------------------------------------------------------------
-    def states(self) -> list[c4.State]:
-        return [c4.decode_statusword(int(s)) for s in self._sw]
-
-    def _cycle(self) -> None:
+    def _exchange(self) -> None:
         for j, m in enumerate(self._msgs):
             m.data[:] = _RPDO1.pack(int(self._cw[j]), int(self._permille[j]), c4.MODE_CST)
             self._bus.send(m)
         self._bus.send(self._sync)
-
-    def drive_to(self, target: c4.State, timeout: float = 2.0) -> None:
-        """Walk every drive's state machine to ``target`` with RPDO + SYNC cycles."""
-        self._permille[:] = 0
-        c4.walk_to(target, self.states, self._cw, self._cycle, max(self.period, 0.002), timeout,
-                   "hardware.canopen")
 
     def enable(self, timeout: float = 2.0) -> None:
         self.drive_to(c4.State.OPERATION_ENABLED, timeout)
@@ -251,21 +235,14 @@ class CanopenBus:
     def write(self, tau: np.ndarray) -> None:
         c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
         self._cw[:] = self._state_cw
-        self._cycle()
+        self._exchange()
 
-    def quick_stop(self) -> None:
-        self._state_cw = c4.CW_QUICK_STOP
-        self._permille[:] = 0
+    @property
+    def _pause(self) -> float:
+        return max(self.period, 0.002)
 
-    def disable(self) -> None:
-        if self.network is None or not self.nodes:
-            return
-        self._state_cw = c4.CW_DISABLE_VOLTAGE
-        self._cw[:] = c4.CW_DISABLE_VOLTAGE
-        self._permille[:] = 0
-        for _ in range(3):
-            self._cycle()
-            time.sleep(max(self.period, 0.002))
+    def _connected(self) -> bool:
+        return self.network is not None and bool(self.nodes)
 
     def close(self) -> None:
         if self.network is not None:

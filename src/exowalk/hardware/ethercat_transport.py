@@ -42,6 +42,7 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware import cia402 as c4
+from exowalk.hardware.cia402_host import CiA402Host
 from exowalk.hardware.bus import JointState
 from exowalk.joints import JOINTS, N_JOINTS
 
@@ -62,28 +63,20 @@ def _import_pysoem():
     return pysoem
 
 
-class EthercatBus:
+class EthercatBus(CiA402Host):
+    field = "hardware.ethercat"
     name = "ethercat"
 
     def __init__(self, hw: HardwareConfig):
+        super().__init__(hw)
         self.hw = hw
         self.ec = hw.ethercat
-        self.period = hw.period
-        self.scaling = c4.Scaling.from_config(hw.drive)
         if len(self.ec.slaves) != N_JOINTS or len(set(self.ec.slaves)) != N_JOINTS:
             raise ExowalkError("hardware.ethercat.slaves", f"needs {N_JOINTS} distinct slave positions")
         self.master = None
         self.drives = []
         n = N_JOINTS
-        self._sw = np.zeros(n, dtype=np.int64)
-        self._pos = np.zeros(n, dtype=np.int64)
-        self._vel = np.zeros(n, dtype=np.int64)
-        self._trq = np.zeros(n, dtype=np.int64)
-        self._di = np.zeros(n, dtype=np.int64)
         self._err = np.zeros(n, dtype=np.int64)
-        self._cw = np.full(n, c4.CW_DISABLE_VOLTAGE, dtype=np.int64)
-        self._permille = np.zeros(n, dtype=np.int64)
-        self._state_cw = c4.CW_ENABLE_OPERATION
         self._wkc_ok = False
         self._fresh = False
         self._op = np.zeros(n, dtype=bool)
@@ -183,14 +176,6 @@ class EthercatBus:
             self._op[:] = True
         self._fresh = self._wkc_ok
 
-    def states(self) -> list[c4.State]:
-        return [c4.decode_statusword(int(s)) for s in self._sw]
-
-    def drive_to(self, target: c4.State, timeout: float = 2.0) -> None:
-        """Walk every drive's state machine to ``target``, one process-data exchange a step."""
-        self._permille[:] = 0
-        c4.walk_to(target, self.states, self._cw, self._exchange, self.period, timeout, "hardware.ethercat")
-
     def enable(self, timeout: float = 2.0) -> None:
         self.drive_to(c4.State.OPERATION_ENABLED, timeout)
         self._state_cw = c4.CW_ENABLE_OPERATION
@@ -218,19 +203,12 @@ class EthercatBus:
             for j, s in enumerate(self.drives):
                 self._op[j] = s.state == self.pysoem.OP_STATE
 
-    def quick_stop(self) -> None:
-        self._state_cw = c4.CW_QUICK_STOP
-        self._permille[:] = 0
+    @property
+    def _pause(self) -> float:
+        return self.period
 
-    def disable(self) -> None:
-        if self.master is None or not self.drives:
-            return
-        self._state_cw = c4.CW_DISABLE_VOLTAGE
-        self._cw[:] = c4.CW_DISABLE_VOLTAGE
-        self._permille[:] = 0
-        for _ in range(3):
-            self._exchange()
-            time.sleep(self.period)
+    def _connected(self) -> bool:
+        return self.master is not None and bool(self.drives)
 
     def close(self) -> None:
         if self.master is None:

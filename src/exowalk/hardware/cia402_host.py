@@ -1,0 +1,67 @@
+"""The host side of CiA-402 that every transport shares (CANopen, EtherCAT).
+
+A transport subclasses :class:`CiA402Host` and provides one cycle of process-data exchange
+(``_exchange``: send the controlwords and target torques, receive the statuswords), the pause
+between set-up cycles (``_pause`` seconds), whether it has drives to talk to
+(``_connected``), and the per-drive arrays ``_sw`` (statuswords), ``_cw`` (controlwords),
+``_permille`` (target torques); ``_state_cw`` is the controlword the host asks for in
+operation. The state machine itself is ``exowalk.hardware.cia402``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from exowalk.config.hardware import HardwareConfig
+from exowalk.hardware import cia402 as c4
+from exowalk.joints import N_JOINTS
+
+
+class CiA402Host:
+    field = "hardware"  # the config section named in errors
+    _pause: float
+
+    def __init__(self, hw: HardwareConfig):
+        """The process-data image of the six drives, as the transports exchange it."""
+        self.period = hw.period
+        self.scaling = c4.Scaling.from_config(hw.drive)
+        n = N_JOINTS
+        self._sw = np.zeros(n, dtype=np.int64)  # statuswords
+        self._pos = np.zeros(n, dtype=np.int64)  # position actual [counts]
+        self._vel = np.zeros(n, dtype=np.int64)  # velocity actual [counts/s]
+        self._trq = np.zeros(n, dtype=np.int64)  # torque actual [per mille]
+        self._di = np.zeros(n, dtype=np.int64)  # digital inputs
+        self._cw = np.full(n, c4.CW_DISABLE_VOLTAGE, dtype=np.int64)  # controlwords
+        self._permille = np.zeros(n, dtype=np.int64)  # target torques [per mille]
+        self._state_cw = c4.CW_ENABLE_OPERATION
+
+    def _exchange(self) -> None:  # pragma: no cover - each transport defines it
+        raise NotImplementedError
+
+    def _connected(self) -> bool:  # pragma: no cover - each transport defines it
+        raise NotImplementedError
+
+    def states(self) -> list[c4.State]:
+        return [c4.decode_statusword(int(s)) for s in self._sw]
+
+    def drive_to(self, target: c4.State, timeout: float = 2.0) -> None:
+        """Walk every drive's state machine to ``target``, one exchange a transition."""
+        self._permille[:] = 0
+        c4.walk_to(target, self.states, self._cw, self._exchange, self._pause, timeout, self.field)
+
+    def quick_stop(self) -> None:
+        self._state_cw = c4.CW_QUICK_STOP
+        self._permille[:] = 0
+
+    def disable(self) -> None:
+        """Disable voltage on every drive (three exchanges, so a lost frame does not matter)."""
+        if not self._connected():
+            return
+        self._state_cw = c4.CW_DISABLE_VOLTAGE
+        self._cw[:] = c4.CW_DISABLE_VOLTAGE
+        self._permille[:] = 0
+        for _ in range(3):
+            self._exchange()
+            time.sleep(self._pause)
