@@ -232,11 +232,6 @@ class CanopenBus(CiA402Host):
         out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
         return out
 
-    def write(self, tau: np.ndarray) -> None:
-        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
-        self._cw[:] = self._state_cw
-        self._exchange()
-
     @property
     def _pause(self) -> float:
         return max(self.period, 0.002)

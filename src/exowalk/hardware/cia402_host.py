@@ -51,6 +51,12 @@ class CiA402Host:
         self._permille[:] = 0
         c4.walk_to(target, self.states, self._cw, self._exchange, self._pause, timeout, self.field)
 
+    def write(self, tau: np.ndarray) -> None:
+        """Send ``tau`` [N m] as target torque (zero unless operation is asked for), one exchange."""
+        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
+        self._cw[:] = self._state_cw
+        self._exchange()
+
     def quick_stop(self) -> None:
         self._state_cw = c4.CW_QUICK_STOP
         self._permille[:] = 0

@@ -195,9 +195,7 @@ class EthercatBus(CiA402Host):
         return out
 
     def write(self, tau: np.ndarray) -> None:
-        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
-        self._cw[:] = self._state_cw
-        self._exchange()
+        super().write(tau)
         if not self._wkc_ok:
             self.master.read_state()
             for j, s in enumerate(self.drives):
