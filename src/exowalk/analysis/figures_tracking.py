@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from exowalk.analysis.report import Figure, Section, Table
+from exowalk.io.tables import read_log
 from exowalk.joints import JOINT_LONG_NAMES, JOINTS
 
 FIG_PAIRS = {
@@ -94,7 +95,7 @@ def tracking_sections(out_dir: str | Path, label: str | None = None,
 
     out = Path(out_dir)
     rel = Path(report_dir) if report_dir is not None else out
-    df = pd.read_csv(out / "log.csv")
+    df = read_log(out, ["t"] + [f"{p}_{j}" for p in ("q", "qd", "tau") for j in JOINTS])
     metrics = json.loads((out / "metrics.json").read_text())
     name = label or metrics.get("controller", "run")
     limits = metrics.get("torque_limit_nm")

@@ -5,6 +5,11 @@ controller at 1 kHz, reference, saturation, disturbances, logging), the planned 
 reference. ``sim_vs_bare_mujoco``: that wall time over the wall time of the bare loop
 ``for k in range(n): mj_step(m, d, n_substeps)`` on the same model with zero torque, in the
 same process. Best of ``repeats`` runs each; the first, untimed run loads the numba kernels.
+
+``simulate_cli_50s_s``: wall time of the whole command ``exowalk simulate --controller arc
+--duration 50`` in a fresh interpreter (imports, plan, simulation, ``log.csv``, metrics and
+Figs. 7-10), best of ``repeats`` (1 in ``--quick``); ``simulate_cli_vs_bare_mujoco``: that
+over the bare ``mj_step`` loop over the same 50 s (issue 11's goal: at most 3).
 """
 
 from __future__ import annotations
@@ -24,6 +29,38 @@ def _trajectory(cfg: ExowalkConfig):
     from exowalk.planning import plan_gait
 
     return plan_gait(cfg).trajectory
+
+
+def _bare_mujoco_s(cfg: ExowalkConfig, traj, duration: float, repeats: int) -> float:
+    plant = MujocoPlant(cfg, horizon=duration)
+    n, nsub = int(round(duration * cfg.control.rate_hz)), plant.n_substeps
+    best = np.inf
+    for _ in range(repeats):
+        plant.reset(traj.q[0])
+        t0 = time.perf_counter()
+        for _k in range(n):
+            mujoco.mj_step(plant.model, plant.data, nsub)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def simulate_cli(quick: bool = False) -> dict:
+    """``simulate_cli_50s_s`` and its ratio to the bare MuJoCo loop over the same 50 s."""
+    import subprocess
+    import sys
+    import tempfile
+
+    repeats = 1 if quick else 3
+    best = np.inf
+    with tempfile.TemporaryDirectory(prefix="exowalk-bench-") as tmp:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "exowalk", "simulate", "--controller", "arc", "--duration", "50",
+                            "--out", tmp], check=True, capture_output=True)
+            best = min(best, time.perf_counter() - t0)
+    cfg = ExowalkConfig()
+    bare = _bare_mujoco_s(cfg, _trajectory(cfg), 50.0, repeats)
+    return {"simulate_cli_50s_s": best, "simulate_cli_vs_bare_mujoco": best / bare}
 
 
 def run(quick: bool = False) -> dict:
@@ -51,4 +88,5 @@ def run(quick: bool = False) -> dict:
         "sim_closed_loop_us_per_tick": closed / n * 1e6,
         "sim_bare_mujoco_us_per_tick": bare / n * 1e6,
         "sim_duration_s": duration,
+        **simulate_cli(quick),
     }

@@ -17,21 +17,26 @@ def simulate(
     duration: DurationOpt = None,
     seed: SeedOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,
+    log_format: Annotated[str, typer.Option("--log-format", help="csv (log.csv), parquet (log.parquet, same columns) or both.")] = "csv",
     config: ConfigOpt = None,
 ) -> None:
     """Track the planned gait with a controller on the simulated exoskeleton + wearer."""
     from exowalk.control.registry import make_controller
+    from exowalk.errors import ExowalkError
+    from exowalk.io.tables import LOG_FORMATS
     from exowalk.planning import plan_gait
     from exowalk.sim.log import write_log
     from exowalk.sim.loop import simulate as run
 
     cfg = get_config(config)
     check_duration(duration)
+    if log_format not in LOG_FORMATS:
+        raise ExowalkError("--log-format", f"must be one of {', '.join(LOG_FORMATS)}, got {log_format!r}")
     folder = out_dir(out)
     traj = plan_gait(cfg).trajectory
     ctrl = make_controller(controller, cfg, traj)
     log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True)
-    write_log(log, folder)
+    log_file, _ = write_log(log, folder, fmt=log_format)
     if figures:
         from exowalk.analysis.figures_tracking import tracking_sections
 
@@ -42,4 +47,4 @@ def simulate(
                f"{m['at_limit_ticks']} at the torque limit")
     for j, v in m["joints"].items():
         typer.echo(f"  {j}: MAE {v['mae_deg']:.3f} deg  RMSE {v['rmse_deg']:.3f} deg")
-    typer.echo(f"wrote {folder / 'log.csv'}, {folder / 'metrics.json'}")
+    typer.echo(f"wrote {log_file}, {folder / 'metrics.json'}")

@@ -6,6 +6,10 @@
 (e.g. ``phi_lhp``, ``qhat2_lhp``), scalars as ``<name>``, other sizes ``<name>_<i>``.
 Angles in rad, torques in N m. ``metrics.json``: ``controller``, ``joints.<j>.mae_deg /
 rmse_deg / max_abs_deg / saturated_ticks / per_cycle``, seed, duration, limits.
+
+``fmt`` (``exowalk simulate --log-format``): ``csv`` (default) writes ``log.csv`` with the
+fast, byte-identical writer of :mod:`exowalk.io.tables` (floats ``%.10g``); ``parquet`` writes
+``log.parquet`` (same columns, float64 exactly) instead; ``both`` writes both.
 """
 
 from __future__ import annotations
@@ -16,10 +20,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from exowalk.errors import ExowalkError
+from exowalk.io.tables import LOG_FORMATS, write_csv, write_parquet
 from exowalk.sim.loop import SimLog
 
 
-def log_frame(log: SimLog) -> pd.DataFrame:
+def log_columns(log: SimLog) -> dict[str, np.ndarray]:
+    """The log's columns, in ``log.csv``'s order, as 1-D arrays (views where possible)."""
     cols: dict[str, np.ndarray] = {"t": log.t}
     for prefix, arr in (
         ("q", log.q), ("dq", log.dq), ("qd", log.qd), ("dqd", log.dqd),
@@ -38,14 +45,32 @@ def log_frame(log: SimLog) -> pd.DataFrame:
         else:
             for i in range(a.shape[1]):
                 cols[f"{name}_{i}"] = a[:, i]
-    return pd.DataFrame(cols)
+    return cols
 
 
-def write_log(log: SimLog, out_dir: str | Path) -> tuple[Path, Path]:
+def log_frame(log: SimLog) -> pd.DataFrame:
+    """The log as a DataFrame (the columns of ``log.csv``)."""
+    return pd.DataFrame(log_columns(log))
+
+
+def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv") -> tuple[Path, Path]:
+    """Write the log (``fmt``: csv, parquet or both) and ``metrics.json`` into ``out_dir``.
+
+    Returns the log's path (``log.csv`` unless ``fmt="parquet"``) and metrics.json's.
+    """
+    if fmt not in LOG_FORMATS:
+        raise ExowalkError("--log-format", f"must be one of {', '.join(LOG_FORMATS)}, got {fmt!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    csv = out / "log.csv"
-    log_frame(log).to_csv(csv, index=False, float_format="%.10g")
+    cols = log_columns(log)
+    path = out / "log.csv"
+    for stale in ("log.csv", "log.parquet"):  # a rerun in another format leaves no old log behind
+        if (out / stale).exists():
+            (out / stale).unlink()
+    if fmt in ("parquet", "both"):
+        path = write_parquet(cols, out / "log.parquet")
+    if fmt in ("csv", "both"):
+        path = write_csv(cols, out / "log.csv")
     mpath = out / "metrics.json"
     mpath.write_text(json.dumps(log.metrics(), indent=2) + "\n")
-    return csv, mpath
+    return path, mpath
