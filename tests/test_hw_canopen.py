@@ -195,7 +195,7 @@ def _hw(**drive) -> HardwareConfig:
     # a loaded, shared test machine may delay the drive and notifier threads: no timing trips
     hw.max_consecutive_overruns = 100000
     hw.safety.watchdog_periods = 100000.0
-    hw.safety.stale_cycles = 10
+    hw.safety.max_stale_cycles = 10
     hw.canopen.heartbeat_timeout_ms = 400
     for k, v in drive.items():
         setattr(hw.drive, k, v)
@@ -299,7 +299,7 @@ def _loop_with_fault(tmp_path, fault, K=30, duration=1.0, sim_kw=None, hw=None):
     ("following_error", "drive_fault", 0x8611),
     ("over_current", "drive_fault", 0x2310),
     ("lost_heartbeat", "drive_lost", None),
-    ("drop_tpdo", "stale_data", None),
+    ("drop_tpdo", "stale_feedback", None),
     ("estop_input", "estop", None),
 ])
 def test_drive_faults_reach_the_supervisor_through_the_protocol(tmp_path, no_thread_leak, fault, trip, value):

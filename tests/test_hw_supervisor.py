@@ -11,18 +11,19 @@ from exowalk.config.hardware import HardwareConfig
 from exowalk.control.pd import PDController
 from exowalk.hardware.backends import synthetic_trajectory
 from exowalk.hardware.bus import JointState, MockBus
-from exowalk.hardware.supervisor import UNTRUSTED, SafetyState, Supervisor, Trip
+from exowalk.hardware.supervisor import UNTRUSTED, SafetyState, Supervisor, Trip, stale_limit
 from exowalk.joints import INDEX, N_JOINTS
 from exowalk.planning.trajectory import Reference
+from test_hw_supervisor_kernel import ReferenceSupervisor
 
 P = 0.001
-FAST = [True]
+IMPL = [Supervisor]
 
 
-@pytest.fixture(autouse=True, params=[True, False], ids=["kernel", "python"])
+@pytest.fixture(autouse=True, params=[Supervisor, ReferenceSupervisor], ids=["kernel", "reference"])
 def implementation(request):
-    """Every test runs against the numba kernels and against the Python reference."""
-    FAST[0] = request.param
+    """Every test runs against the numba kernels and against the tests' NumPy reference."""
+    IMPL[0] = request.param
     yield
 
 
@@ -31,7 +32,7 @@ class Feeder:
 
     def __init__(self, cfg: HardwareConfig | None = None):
         self.cfg = cfg or HardwareConfig()
-        self.sup = Supervisor(self.cfg, fast=FAST[0])
+        self.sup = IMPL[0](self.cfg)
         self.sup.armed = True
         self.meas = JointState()
         self.meas.enabled[:] = True
@@ -92,7 +93,7 @@ def test_nominal_motion_never_trips_with_pd_on_the_mock():
     traj = synthetic_trajectory(period=5.2)
     bus = MockBus(P, q0=traj.q[0], inertia=0.1, damping=2.0)
     pd = PDController(cfg.control.pd)
-    sup = Supervisor(cfg.hardware, fast=FAST[0])
+    sup = IMPL[0](cfg.hardware)
     sup.armed = True
     bus.enable()
     meas, ref = JointState(), Reference()
@@ -170,18 +171,75 @@ def test_drive_lost():
     check_trip(f, f.step(), Trip.DRIVE_LOST, 3)
 
 
-def test_stale_data_trips_after_stale_cycles_not_before():
+def test_stale_feedback_trips_in_the_cycle_after_max_stale_cycles_not_before():
     f = Feeder()
     f.run_nominal(20)
-    n = f.cfg.safety.stale_cycles
-    for i in range(n - 1):
+    n = f.sup.max_stale_cycles
+    assert n == stale_limit(f.cfg) == 10  # the default at 1 ms
+    for i in range(n):
         f.nominal(f.k)
         f.meas.fresh[1] = False
         f.step()
-        assert f.sup.fired == 0
+        assert f.sup.fired == 0, i
     f.nominal(f.k)
     f.meas.fresh[1] = False
-    check_trip(f, f.step(), Trip.STALE_DATA, 1)
+    check_trip(f, f.step(), Trip.STALE_FEEDBACK, 1)
+    assert f.sup.trip_value == n + 1 and f.sup.trip_limit == n
+
+
+def test_the_stale_default_follows_the_period():
+    cfg = HardwareConfig()
+    got = {}
+    for period in (0.001, 0.002, 0.004, 0.01):
+        cfg.period = period
+        got[period] = stale_limit(cfg)
+    assert got == {0.001: 10, 0.002: 5, 0.004: 2, 0.01: 2}
+    cfg.safety.max_stale_cycles = 4
+    assert stale_limit(cfg) == 4
+
+
+@pytest.mark.parametrize("held", [1, 3])
+def test_a_late_frame_is_no_jump_but_a_real_jump_after_it_is(held):
+    """A sample after ``held`` stale ones may carry held+1 cycles of motion, not more."""
+    s = HardwareConfig().safety
+    for extra, trips in ((0.9, False), (1.1, True)):
+        f = Feeder()
+        f.run_nominal(20)
+        f.nominal(f.k)
+        q = f.meas.q.copy()
+        for _ in range(held):
+            f.meas.fresh[2] = False  # the bus holds the last sample
+            f.step()
+            assert f.sup.fired == 0
+        f.nominal(f.k)
+        f.meas.q[:] = q
+        f.meas.q[2] = q[2] + extra * (held + 1) * s.jump_limit
+        f.ref.q[:] = f.meas.q
+        tau = f.step()
+        if trips:
+            check_trip(f, tau, Trip.ENCODER_JUMP, 2)
+            assert f.sup.trip_limit == pytest.approx((held + 1) * s.jump_limit)
+        else:
+            assert f.sup.fired == 0 and f.sup.state == SafetyState.OK
+
+
+def test_after_a_late_frame_the_next_jump_is_judged_per_cycle_again():
+    f = Feeder()
+    s = f.cfg.safety
+    f.run_nominal(20)
+    f.nominal(f.k)
+    q = f.meas.q.copy()
+    f.meas.fresh[0] = False
+    f.step()
+    f.nominal(f.k)
+    f.meas.q[:] = q
+    f.meas.q[0] += 1.8 * s.jump_limit  # two cycles' worth after one held sample: fine
+    f.ref.q[:] = f.meas.q
+    f.step()
+    assert f.sup.fired == 0
+    f.meas.q[0] += 1.2 * s.jump_limit  # one cycle later, more than one cycle's worth
+    f.ref.q[:] = f.meas.q
+    check_trip(f, f.step(), Trip.ENCODER_JUMP, 0)
 
 
 @pytest.mark.parametrize("field,value", [("q", np.nan), ("dq", np.nan), ("q", np.inf)])
@@ -404,7 +462,7 @@ def test_held_samples_are_not_counted_as_a_stuck_encoder():
     q = f.meas.q.copy()
     fresh_count = 0
     for i in range(2 * n + 4):
-        fresh = i % 2 == 0  # every other sample is a held one (never stale_cycles in a row)
+        fresh = i % 2 == 0  # every other sample is a held one (never max_stale_cycles in a row)
         f.ref.dq[:] = 0.5
         f.ref.q[:] = q + 0.0002 * i
         f.meas.q[:] = q + 0.0002 * i

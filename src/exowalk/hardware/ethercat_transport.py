@@ -18,7 +18,7 @@ then ``config_map``, distributed clocks (SYNC0 at the loop period) when the driv
 them, SAFE-OP, one process-data exchange, OP. Each cycle ``write`` fills the outputs and
 exchanges the frame (``send_processdata`` + ``receive_processdata``); ``read`` decodes the
 inputs of that exchange. The working counter tells whether every slave answered: a short
-one marks all samples stale and, if it persists, the supervisor trips STALE_DATA; a slave
+one marks all samples stale and, if it persists, the supervisor trips STALE_FEEDBACK; a slave
 that leaves OP is reported not alive (DRIVE_LOST).
 
 What only real hardware can test (none of this is exercised by the test suite, which runs

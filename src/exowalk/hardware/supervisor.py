@@ -24,6 +24,14 @@ cycle is already the safe state's. The first trip's reason, joint, value and lim
 (``trip``, ``trip_joint``, ``trip_value``, ``trip_limit``) and every trip is appended to
 ``events``. ``fired`` is a bit mask (``1 << Trip``) of the checks that fired this cycle.
 
+Freshness. Every sample carries ``fresh[j]``: the drive's process data arrived this cycle. A
+stale sample is the last fresh one, held by the bus. Let ``n_j`` be the number of cycles since
+joint ``j``'s last fresh sample ``q_j^f`` (1 when the previous cycle was fresh). The jump check
+compares a fresh sample with ``q_j^f`` against ``n_j`` cycles' worth of motion, so one late or
+dropped frame never trips; held samples are neither jumps nor a stuck encoder. More than
+``max_stale_cycles`` stale cycles in a row trip STALE_FEEDBACK, in the cycle of the
+``max_stale_cycles + 1``-th. Its default follows the period (:func:`stale_limit`).
+
 Checks, in order (the first one that fires names the trip):
 
 =================  ==============================================================  =======
@@ -34,10 +42,10 @@ LOOP_WATCHDOG      gap between cycle starts > ``watchdog_periods`` periods      
 OVERRUN            more than ``max_consecutive_overruns`` overruns in a row          DAMPING
 DRIVE_FAULT        a drive reports a fault, or left Operation enabled while armed    OFF
 DRIVE_LOST         a drive is not heard from (heartbeat)                             OFF
-STALE_DATA         no fresh sample for ``stale_cycles`` cycles in a row              OFF
+STALE_FEEDBACK     more than ``max_stale_cycles`` stale samples in a row             OFF
 SENSOR_NAN         q or dq is NaN or infinite                                        OFF
-ENCODER_JUMP       ``|q_k - q_(k-1)| > jump_limit``                                  OFF
-ENCODER_STUCK      q bit-identical ``stuck_cycles`` fresh samples while ``|dq_ref| > stuck_speed``  OFF
+ENCODER_JUMP       fresh sample: ``|q - q^f| > n jump_limit``                         OFF
+ENCODER_STUCK      q identical over ``stuck_cycles`` fresh samples while ``|dq_ref| > stuck_speed``  OFF
 POSITION_LIMIT     q outside ``[q_min, q_max]``                                      DAMPING
 VELOCITY_LIMIT     ``|dq| > velocity_limit``                                         DAMPING
 TRACKING_ERROR     ``|q - q_ref| > tracking_error_limit``                            DAMPING
@@ -46,11 +54,17 @@ COMMAND_NAN        the controller's torque is NaN or infinite                   
 
 Soft position limits: inside the zone of width ``soft_zone`` next to each limit, a wall
 ``k * penetration`` pushes back and a damper ``-b * dq`` resists motion toward the limit.
+
+The checks and the torque shaping are two numba kernels (:func:`check_kernel`,
+:func:`output_kernel`); their array layouts are declared once below, next to the functions
+that pack them. The tests hold a plain-NumPy reference of both and compare them on random
+states (``tests/supervisor_reference.py``).
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,7 +89,7 @@ class Trip(enum.IntEnum):
     OVERRUN = 3
     DRIVE_FAULT = 4
     DRIVE_LOST = 5
-    STALE_DATA = 6
+    STALE_FEEDBACK = 6
     SENSOR_NAN = 7
     ENCODER_JUMP = 8
     ENCODER_STUCK = 9
@@ -87,9 +101,24 @@ class Trip(enum.IntEnum):
 
 # Trips after which measurements cannot be trusted: straight to OFF.
 UNTRUSTED = frozenset(
-    {Trip.DRIVE_FAULT, Trip.DRIVE_LOST, Trip.STALE_DATA, Trip.SENSOR_NAN, Trip.ENCODER_JUMP,
+    {Trip.DRIVE_FAULT, Trip.DRIVE_LOST, Trip.STALE_FEEDBACK, Trip.SENSOR_NAN, Trip.ENCODER_JUMP,
      Trip.ENCODER_STUCK}
 )
+
+STALE_BLIND_TIME = 0.010  # [s] the longest the controller runs on held samples by default
+
+
+def stale_limit(cfg: HardwareConfig) -> int:
+    """``hardware.safety.max_stale_cycles``, or by default the most whole periods in
+    ``STALE_BLIND_TIME`` (10 ms), at least 2: 10 at 1 ms, 5 at 2 ms, 2 at 4 ms.
+
+    The rule: blind for 10 ms at its velocity limit (4.5 rad/s) a knee moves at most 0.045 rad,
+    about the tracking a 1 kHz controller loses in one step of a late frame's worth; at least 2 so
+    that one late frame and its successor's jitter never trip."""
+    n = cfg.safety.max_stale_cycles
+    if n is not None:
+        return int(n)
+    return max(2, int(math.floor(STALE_BLIND_TIME / cfg.period + 1e-9)))
 
 
 @dataclass(frozen=True)
@@ -103,161 +132,200 @@ class TripEvent:
     state: str
 
 
-# -- the checks as one numba kernel (the Python method ``Supervisor._checks_py`` is the reference
-# implementation; the tests compare the two on random states) -------------------------------------
-S_ESTOP, S_GAP, S_GAPMAX, S_OVR, S_CONSEC, S_MAXOVR, S_ARMED, S_JUMP, S_STUCKV, S_STUCKN, S_STALEN, S_TRACK = range(12)
+# -- the kernels' layouts, each declared once next to the function that packs it -----------------
+# Per-joint limits, one row each: an array (len(JOINT_LIMITS), N_JOINTS), immutable.
+JOINT_LIMITS = ("q_min", "q_max", "v_max", "e_max", "tau_max", "damping")
+JL_Q_MIN, JL_Q_MAX, JL_V_MAX, JL_E_MAX, JL_TAU_MAX, JL_DAMPING = range(len(JOINT_LIMITS))
+# Scalar limits: an array (len(LIMITS),), immutable.
+LIMITS = ("gap_max", "max_overruns", "jump", "stuck_speed", "stuck_cycles", "max_stale",
+          "zone", "k_wall", "b_wall", "safe_tau")
+(L_GAP_MAX, L_MAX_OVERRUNS, L_JUMP, L_STUCK_SPEED, L_STUCK_CYCLES, L_MAX_STALE,
+ L_ZONE, L_K_WALL, L_B_WALL, L_SAFE_TAU) = range(len(LIMITS))
+
+
+def pack_limits(cfg: HardwareConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The supervisor's model: (joint limits in the JOINT_LIMITS layout, scalars in LIMITS)."""
+    s = cfg.safety
+    joint = np.empty((len(JOINT_LIMITS), N_JOINTS))
+    joint[JL_Q_MIN] = s.q_min
+    joint[JL_Q_MAX] = s.q_max
+    joint[JL_V_MAX] = s.velocity_limit
+    joint[JL_E_MAX] = s.tracking_error_limit
+    joint[JL_TAU_MAX] = s.torque_limit
+    joint[JL_DAMPING] = s.safe_damping
+    lim = np.empty(len(LIMITS))
+    lim[L_GAP_MAX] = s.watchdog_periods * cfg.period
+    lim[L_MAX_OVERRUNS] = cfg.max_consecutive_overruns
+    lim[L_JUMP] = s.jump_limit
+    lim[L_STUCK_SPEED] = s.stuck_speed
+    lim[L_STUCK_CYCLES] = s.stuck_cycles
+    lim[L_MAX_STALE] = stale_limit(cfg)
+    lim[L_ZONE] = s.soft_zone
+    lim[L_K_WALL] = s.soft_stiffness
+    lim[L_B_WALL] = s.soft_damping
+    lim[L_SAFE_TAU] = s.safe_torque
+    joint.setflags(write=False)
+    lim.setflags(write=False)
+    return joint, lim
+
+
+# The cycle's mode flags (integers): an int64 array (len(FLAGS),), written every cycle.
+FLAGS = ("estop", "overrun_trip", "armed", "check_tracking")
+F_ESTOP, F_OVERRUN_TRIP, F_ARMED, F_CHECK_TRACKING = range(len(FLAGS))
+
+
+def pack_flags(out: np.ndarray, estop: bool, overrun_trip: bool, armed: bool, check_tracking: bool) -> None:
+    out[F_ESTOP] = estop
+    out[F_OVERRUN_TRIP] = overrun_trip
+    out[F_ARMED] = armed
+    out[F_CHECK_TRACKING] = check_tracking
+
+
+# Per-joint counters, the supervisor's mutable data: an int64 array (len(COUNTERS), N_JOINTS);
+# with it ``q_fresh`` (the last fresh sample per joint, NaN before the first).
+COUNTERS = ("stale", "stuck")
+C_STALE, C_STUCK = range(len(COUNTERS))
+# The first trip of a cycle: ``who`` int64 (reason, joint), ``what`` float64 (value, limit).
+WHO_REASON, WHO_JOINT = 0, 1
+WHAT_VALUE, WHAT_LIMIT = 0, 1
+
+
+def new_data() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(counters, q_fresh, who, what), cleared."""
+    return (np.zeros((len(COUNTERS), N_JOINTS), dtype=np.int64), np.full(N_JOINTS, np.nan),
+            np.zeros(2, dtype=np.int64), np.zeros(2))
+
+
+# -- the kernels ---------------------------------------------------------------------------------
+@njit(cache=True)
+def _fire(fired, who, what, reason, joint, value, limit):
+    """Mark ``reason`` fired; the first one of the cycle names the trip."""
+    if who[WHO_REASON] == Trip.NONE:
+        who[WHO_REASON] = reason
+        who[WHO_JOINT] = joint
+        what[WHAT_VALUE] = value
+        what[WHAT_LIMIT] = limit
+    return fired | (1 << reason)
 
 
 @njit(cache=True)
-def _check_kernel(q, dq, fresh, fault, alive, enabled, error_code, ref_q, ref_dq, tau_cmd,
-                  q_prev, stuck, stale, q_min, q_max, v_max, e_max, scal, first):
-    """All checks of one cycle in the module docstring's order; returns (fired, finite) and
-    writes the first trip's (reason, joint, value, limit) into ``first``."""
+def _first(mask, value):
+    for j in range(mask.shape[0]):
+        if mask[j] == value:
+            return j
+    return -1
+
+
+@njit(cache=True)
+def check_kernel(q, dq, fresh, fault, alive, enabled, error_code, ref_q, ref_dq, tau_cmd,
+                 gap, consecutive_overruns, flags, joint_limits, limits, counters, q_fresh, who, what):
+    """All checks of one cycle, in the module docstring's order. Returns ``(fired, finite)``;
+    the first trip goes into ``who``/``what``; ``counters`` and ``q_fresh`` are updated."""
+    q_min, q_max = joint_limits[JL_Q_MIN], joint_limits[JL_Q_MAX]
+    v_max, e_max = joint_limits[JL_V_MAX], joint_limits[JL_E_MAX]
+    gap_max, max_overruns = limits[L_GAP_MAX], limits[L_MAX_OVERRUNS]
+    jump, max_stale = limits[L_JUMP], limits[L_MAX_STALE]
+    stuck_speed, stuck_cycles = limits[L_STUCK_SPEED], limits[L_STUCK_CYCLES]
+    estop, overrun_trip = flags[F_ESTOP] != 0, flags[F_OVERRUN_TRIP] != 0
+    armed, check_tracking = flags[F_ARMED] != 0, flags[F_CHECK_TRACKING] != 0
+    stale, stuck = counters[C_STALE], counters[C_STUCK]
     n = q.shape[0]
     fired = 0
-    have = False
-    first[0] = 0.0
-    # e-stop, loop watchdog, overruns
-    if scal[S_ESTOP] != 0.0:
-        fired |= 1 << 1
-        if not have:
-            first[0], first[1], first[2], first[3] = 1.0, -1.0, 1.0, 0.0
-            have = True
-    if scal[S_GAP] > scal[S_GAPMAX]:
-        fired |= 1 << 2
-        if not have:
-            first[0], first[1], first[2], first[3] = 2.0, -1.0, scal[S_GAP], scal[S_GAPMAX]
-            have = True
-    if scal[S_OVR] != 0.0:
-        fired |= 1 << 3
-        if not have:
-            first[0], first[1], first[2], first[3] = 3.0, -1.0, scal[S_CONSEC], scal[S_MAXOVR]
-            have = True
+    who[WHO_REASON] = Trip.NONE
+    who[WHO_JOINT] = -1
+
+    if estop:
+        fired = _fire(fired, who, what, Trip.ESTOP, -1, 1.0, 0.0)
+    if gap > gap_max:
+        fired = _fire(fired, who, what, Trip.LOOP_WATCHDOG, -1, gap, gap_max)
+    if overrun_trip:
+        fired = _fire(fired, who, what, Trip.OVERRUN, -1, float(consecutive_overruns), max_overruns)
     # drives
-    jf = -1
-    for j in range(n):
-        if fault[j]:
-            jf = j
-            break
-    if jf < 0 and scal[S_ARMED] != 0.0:
-        for j in range(n):
-            if not enabled[j]:
-                jf = j
-                break
-    if jf >= 0:
-        fired |= 1 << 4
-        if not have:
-            first[0], first[1], first[2], first[3] = 4.0, jf, error_code[jf], 0.0
-            have = True
-    for j in range(n):
-        if not alive[j]:
-            fired |= 1 << 5
-            if not have:
-                first[0], first[1], first[2], first[3] = 5.0, j, 0.0, 0.0
-                have = True
-            break
-    # freshness
+    j = _first(fault, True)
+    if j < 0 and armed:
+        j = _first(enabled, False)
+    if j >= 0:
+        fired = _fire(fired, who, what, Trip.DRIVE_FAULT, j, float(error_code[j]), 0.0)
+    j = _first(alive, False)
+    if j >= 0:
+        fired = _fire(fired, who, what, Trip.DRIVE_LOST, j, 0.0, 0.0)
+    # freshness: stale[j] = held samples in a row (a fresh one resets it after the jump check)
     js = -1
     for j in range(n):
-        if fresh[j]:
-            stale[j] = 0
-        else:
+        if not fresh[j]:
             stale[j] += 1
-        if js < 0 and stale[j] >= scal[S_STALEN]:
-            js = j
+            if js < 0 and stale[j] > max_stale:
+                js = j
     if js >= 0:
-        fired |= 1 << 6
-        if not have:
-            first[0], first[1], first[2], first[3] = 6.0, js, stale[js], scal[S_STALEN]
-            have = True
+        fired = _fire(fired, who, what, Trip.STALE_FEEDBACK, js, float(stale[js]), max_stale)
     # sensor sanity
-    finite = True
     jn = -1
     for j in range(n):
         if not (np.isfinite(q[j]) and np.isfinite(dq[j])):
-            finite = False
             jn = j
             break
+    finite = jn < 0
     if not finite:
-        fired |= 1 << 7
-        if not have:
-            v = q[jn] if not np.isfinite(q[jn]) else dq[jn]
-            first[0], first[1], first[2], first[3] = 7.0, jn, v, 0.0
-            have = True
+        v = q[jn] if not np.isfinite(q[jn]) else dq[jn]
+        fired = _fire(fired, who, what, Trip.SENSOR_NAN, jn, v, 0.0)
     else:
-        jj = -1
-        jst = -1
-        dj = 0.0
+        jj, jst, d_jump, allowed_jump = -1, -1, 0.0, 0.0
         for j in range(n):
-            d = abs(q[j] - q_prev[j])
-            if jj < 0 and d > scal[S_JUMP] and fresh[j]:
-                jj = j
-                dj = d
-            if fresh[j]:  # a held (stale) sample is not a stuck encoder
-                if d == 0.0 and abs(ref_dq[j]) > scal[S_STUCKV]:
+            if fresh[j]:  # against the last fresh sample, stale[j] + 1 cycles ago
+                d = abs(q[j] - q_fresh[j])
+                allowed = jump * (stale[j] + 1)
+                if jj < 0 and d > allowed:  # NaN before the first sample compares False
+                    jj, d_jump, allowed_jump = j, d, allowed
+                if d == 0.0 and abs(ref_dq[j]) > stuck_speed:
                     stuck[j] += 1
                 else:
                     stuck[j] = 0
-            if jst < 0 and stuck[j] >= scal[S_STUCKN]:
+                q_fresh[j] = q[j]
+            if jst < 0 and stuck[j] >= stuck_cycles:
                 jst = j
-            q_prev[j] = q[j]
         if jj >= 0:
-            fired |= 1 << 8
-            if not have:
-                first[0], first[1], first[2], first[3] = 8.0, jj, dj, scal[S_JUMP]
-                have = True
+            fired = _fire(fired, who, what, Trip.ENCODER_JUMP, jj, d_jump, allowed_jump)
         if jst >= 0:
-            fired |= 1 << 9
-            if not have:
-                first[0], first[1], first[2], first[3] = 9.0, jst, q[jst], scal[S_STUCKN]
-                have = True
+            fired = _fire(fired, who, what, Trip.ENCODER_STUCK, jst, q[jst], stuck_cycles)
         for j in range(n):
             if q[j] < q_min[j]:
-                fired |= 1 << 10
-                if not have:
-                    first[0], first[1], first[2], first[3] = 10.0, j, q[j], q_min[j]
-                    have = True
+                fired = _fire(fired, who, what, Trip.POSITION_LIMIT, j, q[j], q_min[j])
                 break
         for j in range(n):
             if q[j] > q_max[j]:
-                fired |= 1 << 10
-                if not have:
-                    first[0], first[1], first[2], first[3] = 10.0, j, q[j], q_max[j]
-                    have = True
+                fired = _fire(fired, who, what, Trip.POSITION_LIMIT, j, q[j], q_max[j])
                 break
         for j in range(n):
             if abs(dq[j]) > v_max[j]:
-                fired |= 1 << 11
-                if not have:
-                    first[0], first[1], first[2], first[3] = 11.0, j, dq[j], v_max[j]
-                    have = True
+                fired = _fire(fired, who, what, Trip.VELOCITY_LIMIT, j, dq[j], v_max[j])
                 break
-        if scal[S_TRACK] != 0.0:
+        if check_tracking:
             for j in range(n):
                 if abs(q[j] - ref_q[j]) > e_max[j]:
-                    fired |= 1 << 12
-                    if not have:
-                        first[0], first[1], first[2], first[3] = 12.0, j, q[j] - ref_q[j], e_max[j]
-                        have = True
+                    fired = _fire(fired, who, what, Trip.TRACKING_ERROR, j, q[j] - ref_q[j], e_max[j])
                     break
     for j in range(n):
+        if fresh[j]:
+            stale[j] = 0
+    for j in range(n):
         if not np.isfinite(tau_cmd[j]):
-            fired |= 1 << 13
-            if not have:
-                first[0], first[1], first[2], first[3] = 13.0, j, tau_cmd[j], 0.0
-                have = True
+            fired = _fire(fired, who, what, Trip.COMMAND_NAN, j, tau_cmd[j], 0.0)
             break
     return fired, finite
 
 
 @njit(cache=True)
-def _output_kernel(state, q, dq, tau_cmd, finite, tau_max, q_min, q_max, zone, k_wall, b_wall,
-                   D, safe_tau, tau):
-    """The torque of the state (module docstring); returns (sat_mask, soft_mask)."""
+def output_kernel(state, q, dq, tau_cmd, finite, joint_limits, limits, tau):
+    """The torque of ``state`` (a ``SafetyState`` as an integer; module docstring) into ``tau``.
+    Returns ``(sat_mask, soft_mask)``."""
+    q_min, q_max = joint_limits[JL_Q_MIN], joint_limits[JL_Q_MAX]
+    tau_max, D = joint_limits[JL_TAU_MAX], joint_limits[JL_DAMPING]
+    zone, k_wall, b_wall = limits[L_ZONE], limits[L_K_WALL], limits[L_B_WALL]
+    safe_tau = limits[L_SAFE_TAU]
     n = q.shape[0]
     sat = 0
     soft = 0
-    if state == 0:
+    if state == SafetyState.OK:
         for j in range(n):
             t = tau_cmd[j]
             pen = q[j] - (q_max[j] - zone)
@@ -279,14 +347,13 @@ def _output_kernel(state, q, dq, tau_cmd, finite, tau_max, q_min, q_max, zone, k
                 t = -tau_max[j]
                 sat |= 1 << j
             tau[j] = t
-    elif state == 1 and finite:
+    elif state == SafetyState.DAMPING and finite:
         for j in range(n):
-            t = -D[j] * dq[j]
-            tau[j] = min(safe_tau, max(-safe_tau, t))
+            tau[j] = min(safe_tau, max(-safe_tau, -D[j] * dq[j]))
     else:
         for j in range(n):
             tau[j] = 0.0
-    for j in range(n):
+    for j in range(n):  # belt and braces: never send a non-finite torque
         if not np.isfinite(tau[j]):
             for i in range(n):
                 tau[i] = 0.0
@@ -297,51 +364,23 @@ def _output_kernel(state, q, dq, tau_cmd, finite, tau_max, q_min, q_max, zone, k
 class Supervisor:
     """See the module docstring. ``step`` returns the torque to send (an owned array)."""
 
-    def __init__(self, cfg: HardwareConfig, fast: bool = True):
-        self.fast = fast  # the numba kernels; False: the Python reference implementation
-        s = cfg.safety
+    def __init__(self, cfg: HardwareConfig):
         self.period = cfg.period
         self.max_overruns = cfg.max_consecutive_overruns
-        self.tau_max = np.array(s.torque_limit)
-        self.q_min = np.array(s.q_min)
-        self.q_max = np.array(s.q_max)
-        self.zone = s.soft_zone
-        self.k_wall = s.soft_stiffness
-        self.b_wall = s.soft_damping
-        self.v_max = np.array(s.velocity_limit)
-        self.e_max = np.array(s.tracking_error_limit)
-        self.jump = s.jump_limit
-        self.stuck_cycles = s.stuck_cycles
-        self.stuck_speed = s.stuck_speed
-        self.stale_cycles = s.stale_cycles
-        self.gap_max = s.watchdog_periods * cfg.period
-        self.D = np.array(s.safe_damping)
-        self.safe_tau = s.safe_torque
-        self.damp_time = s.safe_damp_time
-        n = N_JOINTS
-        self._tau = np.zeros(n)
-        self._tmp = np.zeros(n)
-        self._tmp2 = np.zeros(n)
-        self._q_prev = np.full(n, np.nan)
-        self._stuck = np.zeros(n, dtype=np.int64)
-        self._stale = np.zeros(n, dtype=np.int64)
-        self._b = np.zeros(n, dtype=bool)
-        self._scal = np.zeros(12)
-        self._scal[S_GAPMAX] = self.gap_max
-        self._scal[S_MAXOVR] = self.max_overruns
-        self._scal[S_JUMP] = self.jump
-        self._scal[S_STUCKV] = self.stuck_speed
-        self._scal[S_STUCKN] = self.stuck_cycles
-        self._scal[S_STALEN] = self.stale_cycles
-        self._firstbuf = np.zeros(4)
+        self.max_stale_cycles = stale_limit(cfg)
+        self.damp_time = cfg.safety.safe_damp_time
+        self.joint_limits, self.limits = pack_limits(cfg)  # the model (immutable)
+        self.flags = np.zeros(len(FLAGS), dtype=np.int64)  # the data (mutable)
+        self.counters, self.q_fresh, self.who, self.what = new_data()
+        self._tau = np.zeros(N_JOINTS)
         self.events: list[TripEvent] = []
         self.estop_request = False  # set from a signal handler or a key reader thread
         self.armed = False  # drives expected in Operation enabled
         self.reset()
-        if fast:  # compile (or load from the cache) now, not in the loop's first cycle
-            self.step(0, 0.0, 0.0, False, JointState(), Reference(), self._tau)
-            self.events.clear()
-            self.reset()
+        # compile (or load from the cache) now, not in the loop's first cycle
+        self.step(0, 0.0, 0.0, False, JointState(), Reference(), self._tau)
+        self.events.clear()
+        self.reset()
 
     # -- state ----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -356,9 +395,8 @@ class Supervisor:
         self.sat_mask = 0
         self.soft_mask = 0
         self.estop_request = False
-        self._q_prev[:] = np.nan
-        self._stuck[:] = 0
-        self._stale[:] = 0
+        self.counters[:] = 0
+        self.q_fresh[:] = np.nan
         self._last_start: float | None = None
         self._consecutive_overruns = 0
         self._overrun_trip = False
@@ -378,147 +416,51 @@ class Supervisor:
         self._overrun_trip = True
 
     # -- the cycle ------------------------------------------------------------------------
-    def _fire(self, reason: Trip, joint: int, value: float, limit: float) -> None:
-        self.fired |= 1 << int(reason)
-        if self._first is None:
-            self._first = (reason, joint, value, limit)
-
-    def _first_joint(self, mask: np.ndarray) -> int:
-        return int(np.argmax(mask))
-
     def step(self, cycle: int, t: float, start: float, overrun: bool, meas: JointState,
              ref: Reference, tau_cmd: np.ndarray) -> np.ndarray:
         """Check everything, update the state, return the torque to send this cycle.
 
         ``start`` is the cycle's start on the loop's monotonic clock [s]; ``overrun`` tells
-        whether the previous cycle overran.
+        whether the previous cycle overran; ``meas.fresh`` whether each sample is new.
         """
-        self.fired = 0
-        self._first = None
-        q, dq, b, tmp = meas.q, meas.dq, self._b, self._tmp
-        if self.fast:
-            sc = self._scal
-            sc[S_ESTOP] = self.estop_request or meas.estop
-            sc[S_GAP] = 0.0 if self._last_start is None else start - self._last_start
-            self._last_start = start
-            self._consecutive_overruns = self._consecutive_overruns + 1 if overrun else 0
-            sc[S_OVR] = self._consecutive_overruns > self.max_overruns or self._overrun_trip
-            sc[S_CONSEC] = self._consecutive_overruns
-            sc[S_ARMED] = self.armed
-            sc[S_TRACK] = self.state == SafetyState.OK and self.check_tracking
-            fired, finite = _check_kernel(q, dq, meas.fresh, meas.fault, meas.alive, meas.enabled,
-                                          meas.error_code, ref.q, ref.dq, tau_cmd, self._q_prev,
-                                          self._stuck, self._stale, self.q_min, self.q_max, self.v_max,
-                                          self.e_max, sc, self._firstbuf)
-            self.fired = fired
-            if fired:
-                fb = self._firstbuf
-                self._first = (Trip(int(fb[0])), int(fb[1]), float(fb[2]), float(fb[3]))
-            return self._transition(cycle, t, q, dq, tau_cmd, finite)
-        return self._checks_py(cycle, t, start, overrun, meas, ref, tau_cmd)
-
-    def _checks_py(self, cycle, t, start, overrun, meas, ref, tau_cmd) -> np.ndarray:
-        """The reference implementation of the checks (the kernel must agree with it)."""
-        q, dq, b, tmp = meas.q, meas.dq, self._b, self._tmp
-
-        # e-stop
-        if self.estop_request or meas.estop:
-            self._fire(Trip.ESTOP, -1, 1.0, 0.0)
-        # loop watchdog and overruns
-        if self._last_start is not None:
-            gap = start - self._last_start
-            if gap > self.gap_max:
-                self._fire(Trip.LOOP_WATCHDOG, -1, gap, self.gap_max)
+        gap = 0.0 if self._last_start is None else start - self._last_start
         self._last_start = start
         self._consecutive_overruns = self._consecutive_overruns + 1 if overrun else 0
-        if self._consecutive_overruns > self.max_overruns or self._overrun_trip:
-            self._fire(Trip.OVERRUN, -1, float(self._consecutive_overruns), float(self.max_overruns))
-        # drives
-        if meas.fault.any():
-            j = self._first_joint(meas.fault)
-            self._fire(Trip.DRIVE_FAULT, j, float(meas.error_code[j]), 0.0)
-        elif self.armed and not meas.enabled.all():
-            np.logical_not(meas.enabled, out=b)
-            self._fire(Trip.DRIVE_FAULT, self._first_joint(b), float(meas.error_code[self._first_joint(b)]), 0.0)
-        if not meas.alive.all():
-            np.logical_not(meas.alive, out=b)
-            self._fire(Trip.DRIVE_LOST, self._first_joint(b), 0.0, 0.0)
-        # freshness
-        self._stale += 1
-        self._stale[meas.fresh] = 0
-        np.greater_equal(self._stale, self.stale_cycles, out=b)
-        if b.any():
-            j = self._first_joint(b)
-            self._fire(Trip.STALE_DATA, j, float(self._stale[j]), float(self.stale_cycles))
-        # sensor sanity
-        finite = np.isfinite(q).all() and np.isfinite(dq).all()
-        if not finite:
-            np.isfinite(q, out=b)
-            b &= np.isfinite(dq)
-            np.logical_not(b, out=b)
-            j = self._first_joint(b)
-            self._fire(Trip.SENSOR_NAN, j, float(q[j]) if not np.isfinite(q[j]) else float(dq[j]), 0.0)
-        else:
-            np.subtract(q, self._q_prev, out=tmp)
-            np.abs(tmp, out=tmp)
-            np.greater(tmp, self.jump, out=b)  # NaN (first cycle) compares False
-            b &= meas.fresh
-            if b.any():
-                j = self._first_joint(b)
-                self._fire(Trip.ENCODER_JUMP, j, float(tmp[j]), self.jump)
-            np.equal(tmp, 0.0, out=b)
-            np.abs(ref.dq, out=self._tmp2)
-            b &= self._tmp2 > self.stuck_speed
-            fr = meas.fresh
-            self._stuck[fr & b] += 1  # a held (stale) sample is not a stuck encoder
-            self._stuck[fr & ~b] = 0
-            np.greater_equal(self._stuck, self.stuck_cycles, out=b)
-            if b.any():
-                j = self._first_joint(b)
-                self._fire(Trip.ENCODER_STUCK, j, float(q[j]), float(self.stuck_cycles))
-            self._q_prev[:] = q
-            # limits
-            np.less(q, self.q_min, out=b)
-            if b.any():
-                j = self._first_joint(b)
-                self._fire(Trip.POSITION_LIMIT, j, float(q[j]), float(self.q_min[j]))
-            np.greater(q, self.q_max, out=b)
-            if b.any():
-                j = self._first_joint(b)
-                self._fire(Trip.POSITION_LIMIT, j, float(q[j]), float(self.q_max[j]))
-            np.abs(dq, out=tmp)
-            np.greater(tmp, self.v_max, out=b)
-            if b.any():
-                j = self._first_joint(b)
-                self._fire(Trip.VELOCITY_LIMIT, j, float(dq[j]), float(self.v_max[j]))
-            if self.state == SafetyState.OK and self.check_tracking:
-                np.subtract(q, ref.q, out=tmp)
-                np.abs(tmp, out=tmp)
-                np.greater(tmp, self.e_max, out=b)
-                if b.any():
-                    j = self._first_joint(b)
-                    self._fire(Trip.TRACKING_ERROR, j, float(q[j] - ref.q[j]), float(self.e_max[j]))
-        if not np.isfinite(tau_cmd).all():
-            np.isfinite(tau_cmd, out=b)
-            np.logical_not(b, out=b)
-            j = self._first_joint(b)
-            self._fire(Trip.COMMAND_NAN, j, float(tau_cmd[j]), 0.0)
+        pack_flags(self.flags, estop=self.estop_request or meas.estop,
+                   overrun_trip=self._consecutive_overruns > self.max_overruns or self._overrun_trip,
+                   armed=self.armed, check_tracking=self.state == SafetyState.OK and self.check_tracking)
+        self.fired, finite = self._checks(gap, meas, ref, tau_cmd)
+        if self.fired:
+            who, what = self.who, self.what
+            self._transition(cycle, t, (Trip(int(who[WHO_REASON])), int(who[WHO_JOINT]),
+                                        float(what[WHAT_VALUE]), float(what[WHAT_LIMIT])))
+        elif self.state == SafetyState.DAMPING:
+            self._transition(cycle, t, None)
+        self.sat_mask, self.soft_mask = self._output(meas.q, meas.dq, tau_cmd, finite)
+        return self._tau
 
-        return self._transition(cycle, t, q, dq, tau_cmd, finite)
+    def _checks(self, gap: float, meas: JointState, ref: Reference, tau_cmd: np.ndarray) -> tuple[int, bool]:
+        return check_kernel(meas.q, meas.dq, meas.fresh, meas.fault, meas.alive, meas.enabled,
+                            meas.error_code, ref.q, ref.dq, tau_cmd, gap, self._consecutive_overruns,
+                            self.flags, self.joint_limits, self.limits, self.counters, self.q_fresh,
+                            self.who, self.what)
 
-    def _transition(self, cycle, t, q, dq, tau_cmd, finite) -> np.ndarray:
-        if self._first is not None:
+    def _output(self, q: np.ndarray, dq: np.ndarray, tau_cmd: np.ndarray, finite: bool) -> tuple[int, int]:
+        return output_kernel(int(self.state), q, dq, tau_cmd, finite, self.joint_limits, self.limits,
+                             self._tau)
+
+    def _transition(self, cycle: int, t: float, first: tuple | None) -> None:
+        if first is not None:
             to_off = any((self.fired >> int(r)) & 1 for r in UNTRUSTED)
             if self.state == SafetyState.OK:
-                self.trip, self.trip_joint, self.trip_value, self.trip_limit = self._first
+                self.trip, self.trip_joint, self.trip_value, self.trip_limit = first
                 self.trip_t = t
-                self._enter(SafetyState.OFF if to_off else SafetyState.DAMPING, cycle, t, self._first)
+                self._enter(SafetyState.OFF if to_off else SafetyState.DAMPING, cycle, t, first)
             elif self.state == SafetyState.DAMPING and to_off:
                 reason = next(r for r in sorted(UNTRUSTED) if (self.fired >> int(r)) & 1)
                 self._enter(SafetyState.OFF, cycle, t, (reason, -1, float("nan"), 0.0))
         if self.state == SafetyState.DAMPING and t - self.trip_t >= self.damp_time:
             self._enter(SafetyState.OFF, cycle, t, ("damp_time_elapsed", -1, t - self.trip_t, self.damp_time))
-        return self._output(q, dq, tau_cmd, finite)
 
     def _enter(self, state: SafetyState, cycle: int, t: float, why: tuple) -> None:
         reason, joint, value, limit = why
@@ -529,54 +471,6 @@ class Supervisor:
         self.events.append(TripEvent(cycle, t, name, JOINTS[joint] if joint >= 0 else "",
                                      float(value), float(limit), state.name.lower()))
 
-    def _output(self, q, dq, tau_cmd, finite: bool) -> np.ndarray:
-        if self.fast:
-            self.sat_mask, self.soft_mask = _output_kernel(
-                int(self.state), q, dq, tau_cmd, finite, self.tau_max, self.q_min, self.q_max, self.zone,
-                self.k_wall, self.b_wall, self.D, self.safe_tau, self._tau)
-            return self._tau
-        tau, tmp = self._tau, self._tmp
-        self.sat_mask = 0
-        self.soft_mask = 0
-        if self.state == SafetyState.OK:
-            tau[:] = tau_cmd
-            # soft limits: upper
-            np.subtract(q, self.q_max - self.zone, out=tmp)
-            np.maximum(tmp, 0.0, out=tmp)
-            soft = tmp > 0.0
-            tau -= self.k_wall * tmp
-            np.maximum(dq, 0.0, out=self._tmp2)
-            self._tmp2 *= soft
-            tau -= self.b_wall * self._tmp2
-            m = soft
-            # lower
-            np.subtract(self.q_min + self.zone, q, out=tmp)
-            np.maximum(tmp, 0.0, out=tmp)
-            soft = tmp > 0.0
-            tau += self.k_wall * tmp
-            np.minimum(dq, 0.0, out=self._tmp2)
-            self._tmp2 *= soft
-            tau -= self.b_wall * self._tmp2
-            m = m | soft
-            if m.any():
-                self.soft_mask = int(np.dot(m, _BITS))
-            np.abs(tau, out=tmp)
-            sat = tmp > self.tau_max
-            if sat.any():
-                self.sat_mask = int(np.dot(sat, _BITS))
-                np.clip(tau, -self.tau_max, self.tau_max, out=tau)
-        elif self.state == SafetyState.DAMPING and finite:
-            np.multiply(self.D, dq, out=tau)
-            np.negative(tau, out=tau)
-            np.clip(tau, -self.safe_tau, self.safe_tau, out=tau)
-        else:
-            tau[:] = 0.0
-        if not np.isfinite(tau).all():  # belt and braces: never send a non-finite torque
-            tau[:] = 0.0
-        return tau
-
-
-_BITS = 1 << np.arange(N_JOINTS)
 
 REFERENCE_HEADROOM = 0.9
 
@@ -608,10 +502,3 @@ def check_reference(traj, cfg: HardwareConfig) -> list[str]:
             warnings.append(f"the reference enters the soft-limit zone of {name} "
                             f"([{np.degrees(lo[j]):.1f}, {np.degrees(hi[j]):.1f}] deg)")
     return warnings
-
-def names_of_mask(mask: int) -> list[str]:
-    return [j for i, j in enumerate(JOINTS) if mask >> i & 1]
-
-
-def names_of_fired(fired: int) -> list[str]:
-    return [t.name.lower() for t in Trip if t and fired >> int(t) & 1]
