@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
 PYTEST_WORKERS ?= 2
 
-.PHONY: demo test bench install clean
+.PHONY: demo test bench install clean docs
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,14 @@ test: $(TSTAMP)
 
 bench: $(STAMP)
 	$(BIN)/exowalk bench
+
+# make docs   the HTML API reference (pdoc) of `import exowalk` and its packages -> docs/api/
+API_OUT ?= docs/api
+API_MODULES := exowalk exowalk.config exowalk.planning exowalk.model exowalk.control exowalk.sim \
+	exowalk.hardware exowalk.analysis exowalk.sweep
+docs: $(TSTAMP)
+	$(BIN)/python -m pdoc --docformat numpy -o $(API_OUT) $(API_MODULES)
+	@echo "wrote $(API_OUT)/index.html"
 
 clean:
 	rm -rf $(VENV) results build src/*.egg-info .pytest_cache

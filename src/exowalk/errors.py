@@ -2,7 +2,18 @@
 
 
 class ExowalkError(ValueError):
-    """Bad input: names the parameter (``field``) and the limit it broke."""
+    """Bad input: names the parameter (``field``) and the limit it broke.
+
+    Every user error of the API and the CLI is one of these (a ``ValueError``); the CLI
+    prints ``exowalk: error: <field>: <problem>`` and exits with status 2.
+
+    Parameters
+    ----------
+    field : str
+        The dotted config key or the option (``gait.step.T_S``, ``--duration``).
+    problem : str
+        What is wrong, with the value and the limit.
+    """
 
     def __init__(self, field: str, problem: str):
         self.field = field

@@ -13,10 +13,38 @@ import numpy as np
 
 
 def mae_deg(e_rad: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Mean absolute error in degrees, MAE = (1/N) sum_k |e(t_k)| (Section IV-B).
+
+    Parameters
+    ----------
+    e_rad : ndarray
+        Tracking errors q - q_d [rad], e.g. (N, 6).
+    axis : int, default 0
+        The axis of the samples.
+
+    Returns
+    -------
+    ndarray
+        MAE [deg], e.g. (6,).
+    """
     return np.rad2deg(np.mean(np.abs(e_rad), axis=axis))
 
 
 def rmse_deg(e_rad: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Root-mean-square error in degrees, RMSE = sqrt((1/N) sum_k e(t_k)^2) (Section IV-B).
+
+    Parameters
+    ----------
+    e_rad : ndarray
+        Tracking errors q - q_d [rad], e.g. (N, 6).
+    axis : int, default 0
+        The axis of the samples.
+
+    Returns
+    -------
+    ndarray
+        RMSE [deg], e.g. (6,).
+    """
     return np.rad2deg(np.sqrt(np.mean(np.square(e_rad), axis=axis)))
 
 
@@ -48,7 +76,27 @@ def tracking_metrics(
     period: float,
     periodic_start: float = 0.0,
 ) -> dict:
-    """``{"<j>": {"mae_deg", "rmse_deg", "max_abs_deg", "initial": {...}, "per_cycle": {...}}}``."""
+    """MAE, RMSE and max |e| per joint, overall, over the initial step and per gait cycle.
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        Sample times [s].
+    q, qd : ndarray (N, n)
+        Measured and desired angles [rad].
+    joints : sequence of str
+        The column names (``exowalk.JOINTS``).
+    period : float
+        Gait period T [s]: the windows [t0 + c T, t0 + (c+1) T) of ``per_cycle``.
+    periodic_start : float, default 0
+        t0 [s]; [0, t0) is reported as ``initial``.
+
+    Returns
+    -------
+    dict
+        ``{"<j>": {"mae_deg", "rmse_deg", "max_abs_deg", "initial": {...}, "per_cycle":
+        {"t_start", "mae_deg", "rmse_deg"}}}`` in degrees (the paper's Fig. 16 figures).
+    """
     e = np.asarray(q) - np.asarray(qd)
     wins = cycle_windows(np.asarray(t), period, periodic_start)
     i_init = int(np.searchsorted(t, periodic_start - 1e-12)) if periodic_start > 0 else 0

@@ -23,11 +23,36 @@ DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc
 
 def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration: float | None = None,
                    seed: int | None = None, figures: bool = True, echo=print, logs: str = "all") -> dict:
-    """Simulate each controller, write the comparison files; return ``{name: metrics}``.
+    """Simulate each controller on one plant, seed and reference; write the comparison files.
 
-    ``logs``: which runs keep their ``<name>/log.csv`` + ``metrics.json`` (and, for ARC, Figs.
-    11-14): ``"all"``, ``"main"`` (pd and arc only; writing 50 s logs dominates the run time)
-    or ``"none"``."""
+    What ``exowalk compare`` runs (the paper's Fig. 16: MAE and RMSE of ARC against PD).
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        One configuration for every run.
+    folder : Path
+        Gets ``comparison.csv`` (``joint, controller, mae_deg, rmse_deg``),
+        ``comparison_cycles.csv`` (RMSE per gait cycle), their PNGs and each run's folder.
+    controllers : sequence of str
+        Names for :func:`make_controller` (default: pd and every ARC variant).
+    duration : float, optional
+        Seconds per run [s] (default ``cfg.gait.duration``).
+    seed : int, optional
+        Seed of D_d (default ``cfg.plant.seed``).
+    figures : bool, default True
+        Draw the PNGs.
+    echo : callable, default print
+        Receives one progress line per run.
+    logs : {"all", "main", "none"}
+        Which runs keep their ``<name>/log.csv`` + ``metrics.json`` (and, for ARC, Figs.
+        11-14): all, pd and arc only (writing 50 s logs dominates the run time), or none.
+
+    Returns
+    -------
+    dict
+        ``{name: metrics}``, each the ``SimLog.metrics()`` dict (MAE / RMSE [deg] per joint).
+    """
     if logs not in ("all", "main", "none"):
         raise ExowalkError("--logs", f"must be all, main or none, got {logs!r}")
     import pandas as pd

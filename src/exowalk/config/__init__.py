@@ -23,6 +23,31 @@ from exowalk.errors import ExowalkError
 
 
 class ExowalkConfig(StrictModel):
+    """Every parameter of a run; the defaults are the paper's values (Sections II and IV).
+
+    Immutable by convention (pydantic, unknown keys refused); build one with
+    :func:`load_config` (defaults + a TOML file) or :func:`config_from_dict`, change one with
+    ``cfg.model_copy(update=...)``. ``exowalk config show`` prints it as TOML and
+    ``exowalk config schema`` as a JSON Schema. Per-joint lists follow ``exowalk.JOINTS``.
+
+    Attributes
+    ----------
+    gait : GaitConfig
+        ``[gait]``: LIPM height h [m], preview dT [s], step length/time/height, stretch k,
+        sample period dt [s], duration [s] (Section II, eqs. 1-13).
+    body : BodyConfig
+        ``[body]``: the wearer's and the exoskeleton's geometry: thigh and shank lengths,
+        hip spacing, foot [m], height [m], mass [kg].
+    plant : PlantConfig
+        ``[plant]``: the simulated exoskeleton of eq. 14: MuJoCo timestep [s] and integrator,
+        drive (160:1, torque limits [N m], friction), link masses [kg], disturbances D and
+        D_d [N m], seed, ``user_model`` (your own URDF/MJCF).
+    control : ControlConfig
+        ``[control]``: rate [Hz], PD gains, the ARC gains of eqs. 26-56.
+    hardware : HardwareConfig
+        ``[hardware]``: the real-time loop, joint bus and safety supervisor of ``exowalk run``.
+    """
+
     gait: GaitConfig = Field(default_factory=GaitConfig)
     body: BodyConfig = Field(default_factory=BodyConfig)
     plant: PlantConfig = Field(default_factory=PlantConfig)
@@ -48,6 +73,22 @@ def validation_error_to_exowalk(err: ValidationError, prefix: str = "") -> Exowa
 
 
 def config_from_dict(data: dict) -> ExowalkConfig:
+    """Validate a nested dict (the tables of a TOML file) into a configuration.
+
+    Parameters
+    ----------
+    data : dict
+        ``{"gait": {"step": {"L_S": 0.3}}, ...}``; missing keys take the paper's defaults.
+
+    Returns
+    -------
+    ExowalkConfig
+
+    Raises
+    ------
+    ExowalkError
+        For the first unknown key or bad value, naming its dotted field (``gait.step.L_S``).
+    """
     try:
         return ExowalkConfig.model_validate(data)
     except ValidationError as err:
@@ -55,7 +96,24 @@ def config_from_dict(data: dict) -> ExowalkConfig:
 
 
 def load_config(path: str | Path | None = None) -> ExowalkConfig:
-    """The paper's defaults, overridden by the TOML file at ``path`` (if given)."""
+    """The paper's defaults, overridden by the TOML file at ``path`` (if given).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A TOML file whose tables (``[gait.step]``, ``[control.pd]``, ``[plant.user_model]``,
+        ...) override the defaults; units as in ``exowalk config show`` (SI: m, s, kg, N m,
+        rad; joint ranges in degrees). None: the paper's parameters.
+
+    Returns
+    -------
+    ExowalkConfig
+
+    Raises
+    ------
+    ExowalkError
+        If the file is missing or not TOML, or holds an unknown key or a bad value.
+    """
     if path is None:
         return ExowalkConfig()
     p = Path(path)
@@ -69,6 +127,18 @@ def load_config(path: str | Path | None = None) -> ExowalkConfig:
 
 
 def config_to_toml(cfg: ExowalkConfig) -> str:
+    """The configuration as TOML text (what ``exowalk config show`` prints).
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+
+    Returns
+    -------
+    str
+        TOML that :func:`load_config` reads back to an equal configuration (unset optional
+        fields are left out, so they stay derived).
+    """
     return tomli_w.dumps(cfg.model_dump(mode="json", exclude_none=True))
 
 

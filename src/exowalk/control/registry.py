@@ -27,6 +27,32 @@ def names() -> list[str]:
 
 
 def make_controller(name: str, cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    """A fresh controller by name, as ``--controller NAME`` builds it.
+
+    Parameters
+    ----------
+    name : str
+        ``"pd"`` (tau = K_p e + K_d de, the baseline of Section IV-B) or an adaptive
+        repetitive variant: ``"arc"`` (tau = tau1 + tau2 - Q2_hat, eq. 56: filtered error,
+        RBF network (50), fully saturated learning (49), disturbance observer (51-55)),
+        ``"arc-partial"`` (eq. 35), ``"arc-noobserver"``, ``"rbf"``, ``"arc-rlc"``, ...;
+        :func:`exowalk.controller_names` lists them.
+    cfg : ExowalkConfig
+        Gains from ``cfg.control``; ``cfg.control.output_scale`` wraps the output.
+    trajectory : JointTrajectory
+        The reference: its period T and grid size the repetitive memory and the RBF centres.
+
+    Returns
+    -------
+    Controller
+        An object with ``reset()``, ``step(t, q, dq, ref) -> tau`` (t [s], q [rad], dq
+        [rad/s], a :class:`Reference`; tau (6,) [N m] at the joint) and ``signals()``.
+
+    Raises
+    ------
+    ExowalkError
+        For an unknown name.
+    """
     _load_builtin()
     try:
         factory = _FACTORIES[name]

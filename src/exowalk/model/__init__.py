@@ -25,10 +25,20 @@ from exowalk.model.urdf import PinocchioModel, pinocchio_model, to_urdf
 
 @dataclass(frozen=True, eq=False)
 class PlantModel:
-    """The compiled MuJoCo model with exowalk's joint maps.
+    """The compiled MuJoCo model with exowalk's joint maps, as :func:`plant_model` returns it.
 
-    ``qpos_index[i]`` / ``dof_index[i]``: where ``JOINTS[i]`` sits in ``qpos`` / ``qvel``.
-    ``description`` is None for a user model.
+    Attributes
+    ----------
+    mj : mujoco.MjModel
+        The compiled model (timestep, integrator and gravity from ``cfg.plant``).
+    qpos_index, dof_index : ndarray of int, shape (6,)
+        Where ``JOINTS[i]`` sits in ``qpos`` / ``qvel``.
+    drive : DriveParams
+        Armature [kg m^2], torque limits [N m], speed limit [rad/s] of the configured drive.
+    description : Description or None
+        The built-in description; None for a user model (``cfg.plant.user_model``).
+    joint_names : dict of str to str
+        exowalk joint -> the model's joint name.
     """
 
     mj: mujoco.MjModel
@@ -47,7 +57,27 @@ class PlantModel:
 
 
 def plant_model(cfg: ExowalkConfig) -> PlantModel:
-    """Build the simulated model for ``cfg`` (built-in, or ``cfg.plant.user_model``)."""
+    """Build the simulated model for ``cfg`` (built-in, or ``cfg.plant.user_model``).
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        The built-in exoskeleton + wearer of :func:`describe`, or the user's URDF/MJCF with
+        its joint map (``[plant.user_model]``: ``path``, ``joints``); ``cfg.plant`` sets the
+        timestep [s], integrator, gravity [m/s^2] and the drive.
+
+    Returns
+    -------
+    PlantModel
+        ``.mj`` is the MuJoCo model of eq. 14's M(q), C, G (armature included);
+        ``.pinocchio(cfg)`` the same model in Pinocchio.
+
+    Raises
+    ------
+    ExowalkError
+        For a user model that is missing, does not parse, lacks a mapped joint or has a
+        negative mass or inertia.
+    """
     from exowalk.model.mjcf import INTEGRATORS
 
     drv = drive_params(cfg.plant.drive)

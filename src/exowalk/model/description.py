@@ -162,7 +162,21 @@ def _joint(cfg: ExowalkConfig, drv: DriveParams, name: str, axis) -> JointSpec:
 
 
 def describe(cfg: ExowalkConfig) -> Description:
-    """The built-in exoskeleton + wearer for ``cfg`` (body geometry, drive, exo link masses)."""
+    """The built-in exoskeleton + wearer for ``cfg`` (body geometry, drive, exo link masses).
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        ``cfg.body`` (segment lengths [m], wearer height [m] and mass [kg]; de Leva 1996
+        segments), ``cfg.plant.exo`` (exoskeleton link masses [kg]), ``cfg.plant.drive``
+        (armature, friction, torque limit of eq. 14), ``cfg.plant.limits`` [deg].
+
+    Returns
+    -------
+    Description
+        Immutable: links in tree order, each with its joint and one summed inertial
+        (masses [kg], COMs [m], inertias [kg m^2]); :func:`to_mjcf` and :func:`to_urdf` write it.
+    """
     b, exo = cfg.body, cfg.plant.exo
     drv = drive_params(cfg.plant.drive)
     lt, ls, ha = b.thigh_length, b.shank_length, b.ankle_height

@@ -27,6 +27,22 @@ INTEGRATORS = {"implicitfast": "implicitfast", "rk4": "RK4", "euler": "Euler", "
 
 
 def to_mjcf(desc: Description, timestep: float = 0.0005, integrator: str = "implicitfast") -> str:
+    """The description as MJCF text for MuJoCo (what ``exowalk model export --format mjcf`` writes).
+
+    Parameters
+    ----------
+    desc : Description
+        From :func:`describe`.
+    timestep : float, default 0.0005
+        MuJoCo integration step [s].
+    integrator : str, default "implicitfast"
+        implicitfast, rk4, euler or implicit.
+
+    Returns
+    -------
+    str
+        An MJCF document; ``mujoco.MjModel.from_xml_string`` compiles it.
+    """
     out = [
         f'<mujoco model="{desc.name}">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',

@@ -25,6 +25,20 @@ def _f(x) -> str:
 
 
 def to_urdf(desc: Description) -> str:
+    """The description as URDF text (what ``exowalk model export --format urdf`` writes).
+
+    Parameters
+    ----------
+    desc : Description
+        From :func:`describe`.
+
+    Returns
+    -------
+    str
+        A URDF document with the same links, inertials [kg, m, kg m^2], axes, ranges [rad],
+        friction and torque limits [N m]; Pinocchio and MuJoCo both read it. URDF has no
+        field for the drive's armature: :func:`plant_model` adds it from ``cfg.plant.drive``.
+    """
     out = [
         '<?xml version="1.0"?>',
         f'<robot name="{desc.name}">',

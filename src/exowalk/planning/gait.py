@@ -44,9 +44,23 @@ PLAN_COLUMNS: tuple[str, ...] = (
 
 @dataclass(frozen=True, eq=False)
 class GaitPlan:
-    """The planned walk. ``trajectory`` is the controller's reference; ``signals`` holds the
-    plan.csv columns (arrays of length N, stretched time ``t``); ``meta`` the plan.json
-    content; ``footsteps`` and ``reference`` the planner's intermediate objects (gait time)."""
+    """The planned walk (Section II), as :func:`plan_gait` returns it.
+
+    Attributes
+    ----------
+    trajectory : JointTrajectory
+        The controllers' reference q_d, dq_d, ddq_d of the six joints [rad, rad/s, rad/s^2]
+        on the 1 kHz grid, periodic with ``period`` T = 2 k T_S [s] from ``periodic_start``.
+    signals : dict of str to ndarray
+        The plan.csv columns, arrays of length N over the stretched time ``t`` [s]: COM (eq. 6),
+        DCM (eq. 7), the DCM reference (eqs. 8, 10-11), ZMP (eq. 9), pelvis, hips and
+        ankles (eqs. 12-13) [m]; read-only.
+    meta : dict
+        The plan.json content: omega [1/s] (eq. 1), period_s, stretch, footsteps, geometry,
+        joint ranges and peak speeds.
+    footsteps, reference, shapes
+        The planner's intermediate objects (in gait time t / k).
+    """
 
     trajectory: JointTrajectory
     signals: dict[str, np.ndarray]
@@ -88,8 +102,35 @@ X_COLUMNS = tuple(c for c in PLAN_COLUMNS if c.endswith("_x"))  # advance by a s
 
 
 def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
-    """Plan the walk of ``cfg``.
+    """Plan the walk of ``cfg``: DCM planning (Section II) down to six joint trajectories.
 
+    omega = sqrt(g / h) (eq. 1), footsteps and end-of-step DCM targets, the constant-ZMP DCM
+    reference with preview b = exp(omega dT) (eqs. 8-9), its sixth-degree smoothing at each
+    change of support (eqs. 10-11), the COM (eq. 6), cubic-spline ankles (eqs. 12-13),
+    closed-form inverse kinematics, then the time stretch t -> k t.
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        ``cfg.gait`` (h [m], dT [s], step length L_S [m] and time T_S [s], stretch k, dt [s],
+        duration [s]) and ``cfg.body`` (thigh/shank lengths, hip spacing, foot [m]).
+    tile : bool, default True
+        Compute the first repeated cycle and repeat it (exact to rounding); False evaluates
+        every sample.
+
+    Returns
+    -------
+    GaitPlan
+        ``.trajectory`` is the reference for :func:`make_controller` and :func:`simulate`;
+        ``.signals`` and ``.meta`` are what :func:`write_plan` writes.
+
+    Raises
+    ------
+    ExowalkError
+        For a gait the legs cannot reach or a duration shorter than the start and one cycle.
+
+    Notes
+    -----
     With ``tile`` (the default) the samples up to the middle of the first repeated cycle are
     computed, its second step is the mirror image of the first (left <-> right, y -> -y,
     x + half a stride), and the cycle is then repeated sample by sample (forward positions

@@ -38,7 +38,26 @@ def trajectory_columns(plan: GaitPlan) -> tuple[list[str], list[np.ndarray]]:
 
 
 def write_plan(plan: GaitPlan, out_dir: str | Path) -> None:
-    """Write the three plan files into ``out_dir`` (created if missing)."""
+    """Write the three plan files into ``out_dir`` (created if missing), as ``exowalk plan``.
+
+    Parameters
+    ----------
+    plan : GaitPlan
+        From :func:`plan_gait`.
+    out_dir : str or Path
+        Folder; gets ``trajectory.csv`` (``t``, ``q_<j>``, ``dq_<j>``, ``ddq_<j>`` in s, rad,
+        rad/s, rad/s^2), ``plan.csv`` (COM, DCM, ZMP, pelvis, hips, ankles [m]) and
+        ``plan.json`` (DESIGN.md's contracts).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ExowalkError
+        If the folder cannot be created.
+    """
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -29,7 +29,17 @@ from exowalk.joints import JOINTS
 
 @dataclass(eq=False)
 class Reference:
-    """Mutable holder of the desired state at one time, filled in place each tick."""
+    """Mutable holder of the desired state at one time, filled in place each tick.
+
+    Attributes
+    ----------
+    q, dq, ddq : ndarray, shape (6,)
+        q_d [rad], dq_d [rad/s], ddq_d [rad/s^2] in ``exowalk.JOINTS`` order.
+    t : float
+        The time they belong to [s].
+    phase : float
+        Gait phase in [0, 1) of the periodic cycle; -1 before ``periodic_start``.
+    """
 
     q: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))
     dq: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))
@@ -70,12 +80,21 @@ def gait_phase_array(t: np.ndarray, periodic_start: float, period: float) -> np.
 class JointTrajectory:
     """Desired angles, velocities and accelerations of the joints on a uniform grid.
 
+    Immutable (the arrays are read-only); ``sample_into(t, ref)`` fills a :class:`Reference`
+    at any t >= 0 (Assumption 1: q_d(t) = q_d(t - T) in the periodic part).
+
     Attributes
     ----------
-    dt : grid period [s]; sample ``k`` is at ``t = k dt``.
-    q, dq, ddq : arrays (N, n) in rad, rad/s, rad/s^2, columns in ``joints`` order.
-    period : T, the period of the repeated cycle [s] (already stretched).
-    periodic_start : time [s] from which ``q_d(t + T) = q_d(t)``.
+    dt : float
+        Grid period [s]; sample ``k`` is at ``t = k dt``.
+    q, dq, ddq : ndarray, shape (N, 6)
+        Angles [rad], velocities [rad/s], accelerations [rad/s^2], columns in ``joints`` order.
+    period : float
+        T, the period of the repeated cycle [s] (already stretched).
+    periodic_start : float
+        Time [s] from which ``q_d(t + T) = q_d(t)``.
+    joints : tuple of str
+        Column names, ``exowalk.JOINTS`` by default.
     """
 
     dt: float

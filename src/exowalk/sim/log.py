@@ -56,7 +56,23 @@ def log_frame(log: SimLog) -> pd.DataFrame:
 def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv") -> tuple[Path, Path]:
     """Write the log (``fmt``: csv, parquet or both) and ``metrics.json`` into ``out_dir``.
 
-    Returns the log's path (``log.csv`` unless ``fmt="parquet"``) and metrics.json's.
+    What ``exowalk simulate`` writes (DESIGN.md's contract; the columns are this module's).
+
+    Parameters
+    ----------
+    log : SimLog
+        From :func:`simulate`.
+    out_dir : str or Path
+        Folder (created if missing).
+    fmt : {"csv", "parquet", "both"}, default "csv"
+        ``log.csv`` (t [s], q [rad], dq [rad/s], qd, dqd, tau, tau_cmd, dist, distd [N m]
+        per joint, then the controller's signals), ``log.parquet`` (same columns), or both.
+
+    Returns
+    -------
+    tuple of Path
+        The log's path (``log.csv`` unless ``fmt="parquet"``) and metrics.json's (MAE / RMSE
+        per joint [deg], Section IV-B).
     """
     if fmt not in LOG_FORMATS:
         raise ExowalkError("--log-format", f"must be one of {', '.join(LOG_FORMATS)}, got {fmt!r}")

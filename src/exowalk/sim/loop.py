@@ -28,7 +28,33 @@ from exowalk.sim.plant import MujocoPlant
 
 @dataclass(eq=False)
 class SimLog:
-    """One closed-loop run. Arrays are (n,) or (n, 6) in exowalk's joint order."""
+    """One closed-loop run, as :func:`simulate` returns it. Arrays are (n,) or (n, 6) in
+    exowalk's joint order; row k is the tick at t_k = k / rate.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Time [s].
+    q, dq : ndarray (n, 6)
+        Measured angles [rad] and velocities [rad/s].
+    qd, dqd : ndarray (n, 6)
+        The reference [rad, rad/s].
+    tau, tau_cmd : ndarray (n, 6)
+        Applied torque (after the drive's saturation) and the controller's command [N m].
+    dist_periodic, dist_nonperiodic : ndarray (n, 6)
+        D(t_k) and D_d(t_k) of eq. 14 [N m].
+    signals : dict of str to ndarray
+        The controller's ``signals()`` per tick (ARC: phi_hat, tau2, Q2_hat, ...).
+    saturated_ticks : ndarray (6,)
+        Ticks each joint's torque was clipped by the drive.
+    period, periodic_start : float
+        Gait period T and the start of the repeated cycle [s].
+    seed : int
+        Seed of D_d. ``wall_s``: wall-clock time of the loop [s].
+
+    ``metrics()`` returns the metrics.json content: MAE / RMSE / max |e| per joint [deg]
+    (Section IV-B, Fig. 16), per gait cycle and over the initial step.
+    """
 
     controller: str
     t: np.ndarray
@@ -144,9 +170,38 @@ def simulate(
 ) -> SimLog:
     """Run ``controller`` on the plant tracking ``trajectory`` for ``duration`` seconds.
 
-    ``duration`` defaults to ``cfg.gait.duration``, ``seed`` (of D_d) to ``cfg.plant.seed``.
-    Raises :class:`ExowalkError` naming the controller if it returns NaN/inf or a torque of
-    the wrong shape.
+    The closed loop at ``cfg.control.rate_hz`` (1 kHz) over the MuJoCo plant of eq. 14,
+    M(q) q'' + C(q, q') q' + G(q) + D(t) + D_d(t) = sat(tau) - tau_friction(q'), starting at
+    q_d(0) at rest, with the torque held over each period (what ``exowalk simulate`` runs).
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        Plant, rate and disturbances.
+    controller : Controller
+        From :func:`make_controller` (or any object with ``reset``, ``step``, ``signals``).
+    trajectory : JointTrajectory
+        The reference, ``plan_gait(cfg).trajectory``.
+    duration : float, optional
+        Seconds to simulate (default ``cfg.gait.duration``).
+    seed : int, optional
+        Seed of the non-periodic disturbance D_d (default ``cfg.plant.seed``).
+    progress : bool, default False
+        A progress bar on a terminal.
+    plant : MujocoPlant, optional
+        A prebuilt plant (default: one built from ``cfg``).
+
+    Returns
+    -------
+    SimLog
+        Every tick's state, reference, torques, disturbances and controller signals;
+        ``.metrics()`` gives MAE / RMSE per joint [deg]; :func:`write_log` writes the files.
+
+    Raises
+    ------
+    ExowalkError
+        Naming the controller if it returns NaN/inf or a torque of the wrong shape; for a
+        duration that is not a positive number.
     """
     rate = cfg.control.rate_hz
     dt = 1.0 / rate

@@ -55,7 +55,27 @@ def gait_period_of(cfg: ExowalkConfig) -> float:
 
 
 class MujocoPlant:
-    """The exoskeleton + wearer in MuJoCo, advanced one controller period at a time."""
+    """The exoskeleton + wearer in MuJoCo (eq. 14), advanced one controller period at a time.
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        ``cfg.plant`` (timestep [s], integrator, drive, disturbances) and
+        ``cfg.control.rate_hz`` (the period held by the zero-order hold).
+    seed : int, optional
+        Seed of the non-periodic disturbance D_d (default ``cfg.plant.seed``).
+    horizon : float, optional
+        Seconds the disturbance tables cover (default ``cfg.gait.duration``); they repeat beyond.
+    gait_period : float, optional
+        T of the periodic disturbance D [s] (default 2 k T_S).
+    model : PlantModel, optional
+        A prebuilt :func:`plant_model` (default: built from ``cfg``).
+
+    Notes
+    -----
+    ``reset(q, dq)``, ``apply(tau) -> applied`` (saturated at the drive limit [N m]),
+    ``advance()``; ``q`` [rad], ``dq`` [rad/s], ``t`` [s] are the measured state.
+    """
 
     def __init__(
         self,
