@@ -154,6 +154,16 @@ class SafetyConfig(StrictModel):
         return self
 
 
+class SimFault(StrictModel):
+    """One fault drill (``[[hardware.sim_faults]]``; exowalk.hardware.faults gives the outcomes)."""
+
+    kind: Literal["drop_frames", "following_error", "over_current", "lost_heartbeat", "silent", "estop_input",
+                  "encoder_glitch"] = Field(description="what goes wrong")
+    joint: Literal["lhp", "lkp", "rhp", "rkp", "rhr", "lhr"] = Field(description="the joint whose drive it happens to")
+    at_s: float = Field(ge=0.0, le=3600.0, description="when, on the bus's clock from enable [s]")
+    count: PositiveInt = Field(1, le=100000, description="drop_frames: frames lost; encoder_glitch: samples glitched")
+
+
 class HardwareConfig(StrictModel):
     period: PositiveFloat = Field(0.001, description="loop period [s]")
     backend: Literal["sim", "mock", "canopen", "ethercat"] = Field(
@@ -176,3 +186,6 @@ class HardwareConfig(StrictModel):
     canopen: CanopenConfig = Field(default_factory=CanopenConfig)
     ethercat: EthercatConfig = Field(default_factory=EthercatConfig)
     safety: SafetyConfig = Field(default_factory=SafetyConfig)
+    sim_faults: list[SimFault] = Field(
+        default_factory=list, description="fault drills on the sim backend and the simulated CAN drives"
+    )

@@ -22,7 +22,8 @@ BACKENDS = ("sim", "mock", "canopen", "ethercat")
 
 
 def open_backend(name: str, cfg: ExowalkConfig, q0: np.ndarray | None = None):
-    """A connected, configured (not yet enabled) JointBus."""
+    """A connected, configured (not yet enabled) JointBus; with ``hardware.sim_faults``, wrapped
+    in the fault drills' :class:`~exowalk.hardware.faults.DrillBus`."""
     hw = cfg.hardware
     if name == "mock":
         from exowalk.hardware.bus import MockBus
@@ -43,6 +44,14 @@ def open_backend(name: str, cfg: ExowalkConfig, q0: np.ndarray | None = None):
     else:
         raise ExowalkError("--backend", f"unknown backend {name!r}; known: {', '.join(BACKENDS)}")
     bus.open()
+    if hw.sim_faults:
+        from exowalk.hardware.faults import with_drills
+
+        try:
+            bus = with_drills(bus, hw)
+        except BaseException:
+            bus.close()
+            raise
     return bus
 
 

@@ -232,6 +232,14 @@ class CanopenBus(CiA402Host):
         out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
         return out
 
+    def inject_drill(self, kind: str, joint: int, count: int, glitch: float) -> None:
+        """A fault drill (exowalk.hardware.faults) injected into the simulated drive of ``joint``;
+        ``glitch`` [rad] is an encoder glitch's size."""
+        if self.sim is None:
+            raise ExowalkError("hardware.sim_faults", "fault drills need the simulated drives (interface 'virtual')")
+        counts = int(round(glitch / abs(self.scaling.rad_per_count[joint])))
+        self.sim.inject(self.ids[joint], {"drop_frames": "drop_tpdo"}.get(kind, kind), count, size=counts)
+
     @property
     def _pause(self) -> float:
         return max(self.period, 0.002)

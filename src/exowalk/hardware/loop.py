@@ -338,6 +338,7 @@ class RealtimeLoop:
         k = 0
         grid = 0
         n_events = 0
+        judge = getattr(bus, "judge", None)
         t_end = self.duration if self.duration is not None else math.inf
         perf = time.perf_counter_ns
         mono = time.monotonic_ns
@@ -421,6 +422,8 @@ class RealtimeLoop:
                 elif phase == DONE:
                     tau_cmd[:] = 0.0
                 tau = sup.step(k, t, start_ns * 1e-9, prev_overrun, meas, ref, tau_cmd)
+                if judge is not None:  # fault drills (exowalk.hardware.faults): log their outcomes
+                    judge(k, t, sup, log.event)
                 if sup.wants_quick_stop and not qs_sent:
                     bus.quick_stop()
                     qs_sent = True

@@ -15,9 +15,10 @@ next SYNC; the drive then steps its motor one period (0x1006, default 1 ms) and 
 synchronous TPDOs.
 
 Faults to inject (:meth:`SimDrive.inject`): ``following_error`` (0x8611), ``over_current``
-(0x2310), ``lost_heartbeat`` (the heartbeat stops, the drive goes on), ``drop_tpdo`` (the next
-``n`` TPDO frames never come), ``silent`` (nothing at all, a dead drive), ``estop_input``
-(digital input 16 of 0x60FD set). A drive in Operation enabled whose SYNC stops for
+(0x2310), ``lost_heartbeat`` (the heartbeat stops, the drive goes on), ``drop_tpdo`` (the
+TPDOs of the next ``n`` SYNCs never come), ``silent`` (nothing at all, a dead drive),
+``estop_input`` (digital input 16 of 0x60FD set), ``encoder_glitch`` (the next ``n`` position
+samples read ``size`` counts off). A drive in Operation enabled whose SYNC stops for
 ``sync_timeout`` periods faults by itself (0x8700): the drive-side watchdog on the host.
 
 :class:`SimDriveNetwork` serves several drives on one bus with one thread; ``stop()`` joins
@@ -123,6 +124,7 @@ class SimDrive:
         self.heartbeat_on = True
         self.silent = False
         self.drop_tpdo = 0
+        self.glitch_n, self.glitch_counts = 0, 0
         self.last_sync = None
         self._hb_next = time.monotonic()
         self.sync_count = 0
@@ -136,7 +138,7 @@ class SimDrive:
             self._send(cob, data)
 
     # -- faults ---------------------------------------------------------------------------------
-    def inject(self, fault: str, n: int = 1) -> None:
+    def inject(self, fault: str, n: int = 1, size: int = 0) -> None:
         if fault == "following_error":
             self._fault(0x8611)
         elif fault == "over_current":
@@ -149,6 +151,8 @@ class SimDrive:
             self.silent = True
         elif fault == "estop_input":
             self.od[(0x60FD, 0)] |= 1 << 16
+        elif fault == "encoder_glitch":
+            self.glitch_n, self.glitch_counts = n, size
         else:
             raise ValueError(f"unknown fault {fault!r}")
 
@@ -322,14 +326,25 @@ class SimDrive:
             self._apply_rpdo(n, data)
         self._pending_rpdo.clear()
         self._step_motor()
+        self.send_tpdos()
+
+    def send_tpdos(self) -> None:
+        """The synchronous TPDOs of this SYNC (unless dropped), with an encoder glitch if injected."""
+        if self.drop_tpdo > 0:
+            self.drop_tpdo -= 1
+            return
+        glitch = 0
+        if self.glitch_n > 0:
+            self.glitch_n -= 1
+            glitch = self.glitch_counts
         for n in range(2):
             if self.od[(0x1800 + n, 1)] & 0x80000000 or self.od[(0x1800 + n, 2)] > 240:
                 continue
-            if self.drop_tpdo > 0:
-                self.drop_tpdo -= 1
-                continue
-            payload = b"".join(struct.pack("<" + fmt, self.od[key]) for key, fmt in self._mapping(0x1A00 + n))
-            self._emit(self.od[(0x1800 + n, 1)] & 0x7FF, payload)
+            parts = []
+            for key, fmt in self._mapping(0x1A00 + n):
+                v = self.od[key] + glitch if key == (0x6064, 0) else self.od[key]
+                parts.append(struct.pack("<" + fmt, v))
+            self._emit(self.od[(0x1800 + n, 1)] & 0x7FF, b"".join(parts))
 
     def _step_motor(self) -> None:
         h = self.od[(0x1006, 0)] * 1e-6 or 1e-3
@@ -426,10 +441,10 @@ class SimDriveNetwork:
                 if d.od[(0x1400 + n, 1)] == cob:  # valid (bit 31 clear) and ours
                     d.on_rpdo(n, data)
 
-    def inject(self, node_id: int, fault: str, n: int = 1) -> None:
+    def inject(self, node_id: int, fault: str, n: int = 1, size: int = 0) -> None:
         """Inject a fault into one drive (thread-safe)."""
         with self._lock:
-            self.drives[node_id].inject(fault, n)
+            self.drives[node_id].inject(fault, n, size)
 
     def stop(self) -> None:
         self._stop.set()
