@@ -117,3 +117,84 @@ def tracking_metrics(
         }
         out[j] = d
     return out
+
+
+def _contact_segments(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) of each run of True in ``mask``."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.flatnonzero(np.diff(m.astype(np.int8)))
+    return list(zip(d[::2], d[1::2]))
+
+
+def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, support: np.ndarray, mbzmp: tuple,
+                   weight_n: float, foot: tuple[float, float], torque_limit: np.ndarray, fell: bool,
+                   fall_time_s: float, fall_reason: str, crutch: dict, load_share: float = 0.05) -> dict:
+    """metrics.json's ``ground`` object from the ground plant's columns (``sim/ground.py``).
+
+    - ``crutch_load_mean_bw`` / ``crutch_load_peak_bw``: |F_support| / W (W = total weight,
+      exoskeleton included), mean and peak over the ticks;
+    - ``cop_inside_share``: over the plan's single support (``support = +-1``), the share of
+      ticks whose CoP lies in the stance sole's rectangle (``foot`` = length, width, centred
+      on the measured sole; a missing CoP counts as outside);
+    - ``cop_vs_zmp_rms_mm``: RMS distance of the CoP from the planned (LIPM) ZMP;
+      ``cop_vs_mbzmp_rms_mm``: from the plan's multibody ZMP (``mbzmp`` = its t, x, y);
+    - ``foot_slip_mm``: the largest horizontal travel of a sole's centre within one loaded
+      contact (vertical force above ``load_share`` W);
+    - ``stance_torque_peak_nm``: per joint, the peak |tau| while its leg's foot is loaded;
+      ``at_limit_share``: ticks with some joint at its torque limit / ticks.
+    """
+    t = np.asarray(t)
+    n = len(t)
+    W = float(weight_n)
+    F = np.column_stack([cols["support_fx"], cols["support_fy"], cols["support_fz"]])
+    load = np.linalg.norm(F, axis=1) / W
+    load = load[np.isfinite(load)]
+    cop = np.column_stack([cols["cop_x"], cols["cop_y"]])
+    sole = {"l": np.column_stack([cols["sole_l_x"], cols["sole_l_y"]]),
+            "r": np.column_stack([cols["sole_r_x"], cols["sole_r_y"]])}
+    sup = np.asarray(support, float)[:n]
+    single = np.isin(sup, (1.0, -1.0))
+    stance = np.where(sup[:, None] > 0, sole["l"], sole["r"])
+    d = np.abs(cop - stance)
+    inside = (d[:, 0] <= 0.5 * foot[0]) & (d[:, 1] <= 0.5 * foot[1])  # NaN compares False
+    have = np.isfinite(cop).all(axis=1)
+    zp = np.column_stack([cols["zmp_plan_x"], cols["zmp_plan_y"]])
+    ok = have & np.isfinite(sup)
+    rms = lambda e: float(1e3 * np.sqrt(np.mean(np.sum(e * e, axis=1)))) if len(e) else None  # noqa: E731
+    tm, xm, ym = (np.asarray(a) for a in mbzmp)
+    dt = float(t[1] - t[0]) if n > 1 else 1.0
+    im = np.rint(tm / dt).astype(np.int64)
+    keep = (im < n)
+    im, xm, ym = im[keep], xm[keep], ym[keep]
+    okm = have[im]
+    e_mb = cop[im[okm]] - np.column_stack([xm[okm], ym[okm]])
+    slip = 0.0
+    loaded = {}
+    for s in ("l", "r"):
+        loaded[s] = np.asarray(cols[f"grf_{s}_z"]) > load_share * W
+        for a, b in _contact_segments(loaded[s]):
+            p = sole[s][a:b]
+            slip = max(slip, float(np.max(np.linalg.norm(p - p[0], axis=1))))
+    peaks = {}
+    for i, j in enumerate(joints):
+        m = loaded["l" if j.startswith("l") else "r"]
+        peaks[j] = float(np.max(np.abs(tau[m, i]))) if m.any() else 0.0
+    lim = np.asarray(torque_limit)
+    at_lim = np.any(np.abs(tau) >= lim * (1 - 1e-12), axis=1)
+    return {
+        "crutch_load_mean_bw": float(load.mean()) if len(load) else None,
+        "crutch_load_peak_bw": float(load.max()) if len(load) else None,
+        "fell": bool(fell),
+        "fall_time_s": float(fall_time_s) if fell else None,
+        "fall_reason": fall_reason if fell else None,
+        "cop_inside_share": float(inside[single].mean()) if single.any() else None,
+        "cop_vs_zmp_rms_mm": rms(cop[ok] - zp[ok]),
+        "cop_vs_mbzmp_rms_mm": rms(e_mb),
+        "foot_slip_mm": 1e3 * slip,
+        "stance_torque_peak_nm": peaks,
+        "at_limit_share": float(at_lim.mean()) if n else 0.0,
+        "grf_peak_bw": {s: float(np.nanmax(cols[f"grf_{s}_z"]) / W) for s in ("l", "r")},
+        "weight_n": W,
+        "single_support_ticks": int(single.sum()),
+        "crutch": crutch,
+    }

@@ -2,7 +2,8 @@
 
 Per-joint lists follow the joint order lhp, lkp, rhp, rkp, rhr, lhr (exowalk.joints.JOINTS).
 The defaults are the bench test of a suspended exoskeleton: pelvis fixed to the world, legs
-swinging free (see docs/interpretation.md, Section III-A).
+swinging free (see docs/interpretation.md, Section III-A). ``condition = "ground"`` puts the
+same description on a floor (``ground``: soles, passive ankles, contact, crutches).
 """
 
 from __future__ import annotations
@@ -184,6 +185,51 @@ class UserModelConfig(StrictModel):
         return v
 
 
+class CrutchConfig(StrictModel):
+    """The crutches, as the paper's subject uses them: a spring-damper wrench between the
+    pelvis and its planned pose (upright, on the plan's pelvis path), plus an optional
+    constant share of the body weight carried upward.
+
+    Defaults (``None``) follow a rule stated in docs/interpretation.md ("Walking on the
+    ground"): the spring carries ``load_at_fall`` of the total weight W when the pelvis is
+    ``fall_distance`` off its plan, K = load_at_fall W / fall_distance; damping critical for
+    the total mass, D = 2 sqrt(K m); the rotational spring is the same spring at the
+    head-arms-trunk COM height L above the hips, K_r = K L^2, D_r = D L^2.
+    """
+
+    stiffness: PositiveFloat | None = Field(None, description="translational stiffness [N/m]; default by the rule")
+    damping: NonNegativeFloat | None = Field(None, description="translational damping [N s/m]; default critical")
+    rot_stiffness: NonNegativeFloat | None = Field(None, description="rotational stiffness [N m/rad]; default K L^2")
+    rot_damping: NonNegativeFloat | None = Field(None, description="rotational damping [N m s/rad]; default D L^2")
+    load_at_fall: float = Field(0.25, gt=0.0, le=1.0, description="share of the weight the spring carries at the fall distance")
+    weight_support: float = Field(
+        0.0, ge=0.0, le=1.0, description="constant body-weight support share (upward force / total weight)"
+    )
+
+
+class GroundConfig(StrictModel):
+    """The floor, the soles, the passive ankles and the crutches of ``condition = "ground"``
+    (docs/interpretation.md, "Walking on the ground", gives the sources)."""
+
+    friction: PositiveFloat = Field(0.8, description="sliding friction coefficient sole-floor (rubber on a hard floor)")
+    contact_timeconst: PositiveFloat = Field(
+        0.005, description="MuJoCo contact solref time constant [s] (>= 2 timesteps)"
+    )
+    contact_dampratio: PositiveFloat = Field(1.0, description="MuJoCo contact solref damping ratio")
+    sole_thickness: PositiveFloat = Field(0.02, description="height of the sole contact box [m]")
+    ankle_stiffness: NonNegativeFloat = Field(
+        39.5, description="passive ankle pitch stiffness [N m/rad] (Riener & Edrich 1999 at neutral)"
+    )
+    ankle_damping: NonNegativeFloat | None = Field(
+        None, description="passive ankle pitch damping [N m s/rad]; default: the foot critically damped"
+    )
+    ankle_roll_stiffness: NonNegativeFloat = Field(
+        20.0, description="passive ankle roll (inversion/eversion) stiffness [N m/rad]"
+    )
+    fall_distance: PositiveFloat = Field(0.15, description="the run ends when the pelvis is this far from its plan [m]")
+    crutch: CrutchConfig = Field(default_factory=CrutchConfig)
+
+
 class PlantConfig(StrictModel):
     timestep: PositiveFloat = Field(0.0005, description="MuJoCo integration step [s]")
     seed: int = Field(0, description="seed of the non-periodic disturbance")
@@ -199,3 +245,8 @@ class PlantConfig(StrictModel):
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     disturbance: DisturbanceConfig = Field(default_factory=DisturbanceConfig)
     user_model: UserModelConfig | None = Field(None, description="use this URDF/MJCF instead")
+    condition: Literal["suspended", "ground"] = Field(
+        "suspended", description="suspended: pelvis fixed to the world (the bench test); ground: free-floating "
+        "on a floor with crutches"
+    )
+    ground: GroundConfig = Field(default_factory=GroundConfig)

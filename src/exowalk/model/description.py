@@ -84,16 +84,22 @@ class JointSpec:
     frictionloss: float  # N m (Coulomb friction)
     effort: float  # N m, torque limit
     velocity: float  # rad/s, speed limit of the drive
+    stiffness: float = 0.0  # N m/rad, passive spring about springref (the ground model's ankles)
+    springref: float = 0.0  # rad
+    actuated: bool = True  # one of exowalk's six driven joints (False: passive)
 
 
 @dataclass(frozen=True)
 class Geom:
-    """Visual shape only (no contact, no mass): capsule ``fromto`` or box ``size`` at ``pos``."""
+    """A shape without mass: capsule ``fromto`` or box ``size`` at ``pos``; visual only unless
+    ``contact`` (the ground model's soles and the bodies whose floor contact is a fall)."""
 
     kind: str  # "capsule" | "box"
     size: tuple[float, ...]
     fromto: tuple[float, ...] = ()
     pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    contact: bool = False
+    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -115,6 +121,7 @@ class Description:
     gravity: float
     links: tuple[Link, ...]  # tree order, links[0] is the base
     drive: DriveParams = field(repr=False, default=None)  # type: ignore[assignment]
+    floating: bool = False  # the base on a free joint (the ground model) instead of fixed to the world
 
     def link(self, name: str) -> Link:
         for lk in self.links:
@@ -135,6 +142,9 @@ class Description:
 
     def moving_mass(self) -> float:
         return sum(lk.inertial.mass for lk in self.links if lk.joint is not None)
+
+    def total_mass(self) -> float:
+        return sum(lk.inertial.mass for lk in self.links)
 
 
 def hip_half_width(cfg: ExowalkConfig) -> float:

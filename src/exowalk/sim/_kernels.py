@@ -6,6 +6,8 @@ allocates nothing and crosses into compiled code a few times only.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -68,3 +70,92 @@ def store_torque(k, tau_cmd, tau, TAUC, TAU):
     for i in range(tau.shape[0]):
         TAUC[k, i] = tau_cmd[i]
         TAU[k, i] = tau[i]
+
+
+# -- the ground plant (sim/ground.py) ---------------------------------------------------------
+# row layout of the ground log, GROUND_COLUMNS in sim/ground.py
+G_GRF_L, G_GRF_R, G_COP_X, G_COP_Y, G_SUP, G_PELVIS = 0, 1, 2, 3, 4, 10
+
+
+@njit(cache=True)
+def crutch_wrench(qpos, qvel, P, V, k, K, D, Kr, Dr, lift, xipos, xfrc, G):
+    """The crutch spring-damper on the pelvis (free joint at qpos[0:7], qvel[0:6]) towards the
+    planned pose: position P[k], velocity V[k], upright. F = K (P - p) + D (V - v) + lift e_z,
+    M = -K_r theta - D_r omega (theta: rotation vector of the pelvis, world axes), about the
+    pelvis origin. Writes xfrc (the wrench at the body COM ``xipos``: M + (p - xipos) x F) and
+    G[k, support columns] (F, M at the origin, world frame)."""
+    w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    ang = 2.0 * math.atan2(s, w)
+    f = ang / s if s > 1e-12 else 2.0
+    th0, th1, th2 = f * x, f * y, f * z
+    # world angular velocity: R(q) omega_local
+    ox, oy, oz = qvel[3], qvel[4], qvel[5]
+    r00 = 1 - 2 * (y * y + z * z)
+    r01 = 2 * (x * y - z * w)
+    r02 = 2 * (x * z + y * w)
+    r10 = 2 * (x * y + z * w)
+    r11 = 1 - 2 * (x * x + z * z)
+    r12 = 2 * (y * z - x * w)
+    r20 = 2 * (x * z - y * w)
+    r21 = 2 * (y * z + x * w)
+    r22 = 1 - 2 * (x * x + y * y)
+    wx = r00 * ox + r01 * oy + r02 * oz
+    wy = r10 * ox + r11 * oy + r12 * oz
+    wz = r20 * ox + r21 * oy + r22 * oz
+    F0 = K * (P[k, 0] - qpos[0]) + D * (V[k, 0] - qvel[0])
+    F1 = K * (P[k, 1] - qpos[1]) + D * (V[k, 1] - qvel[1])
+    F2 = K * (P[k, 2] - qpos[2]) + D * (V[k, 2] - qvel[2]) + lift
+    M0 = -Kr * th0 - Dr * wx
+    M1 = -Kr * th1 - Dr * wy
+    M2 = -Kr * th2 - Dr * wz
+    G[k, 4], G[k, 5], G[k, 6], G[k, 7], G[k, 8], G[k, 9] = F0, F1, F2, M0, M1, M2
+    dx, dy, dz = qpos[0] - xipos[0], qpos[1] - xipos[1], qpos[2] - xipos[2]
+    xfrc[0], xfrc[1], xfrc[2] = F0, F1, F2
+    xfrc[3] = M0 + dy * F2 - dz * F1
+    xfrc[4] = M1 + dz * F0 - dx * F2
+    xfrc[5] = M2 + dx * F1 - dy * F0
+
+
+@njit(cache=True)
+def ground_read(cfrc_ext, c, feet, pelvis_body, xfrc, qpos, P, k, fall_distance, min_fz, geom_xpos, soles, G):
+    """Row k of the ground log from MuJoCo's external body wrenches ``cfrc_ext`` (rows
+    [torque, force] about the point ``c``, world axes; mj_rnePostConstraint): each foot's
+    vertical force, the overall CoP on the floor z = 0 (NaN below ``min_fz``: flight), the
+    pelvis position, the soles' centres (x, y). Returns 0, or the fall: 1 the pelvis is ``fall_distance`` off its plan,
+    2 a body other than the feet (the pelvis less its crutch force) touches the floor."""
+    t0 = t1 = f0 = f1 = f2 = 0.0
+    for i in range(2):
+        b = feet[i]
+        G[k, i] = cfrc_ext[b, 5]
+        t0 += cfrc_ext[b, 0]
+        t1 += cfrc_ext[b, 1]
+        f0 += cfrc_ext[b, 3]
+        f1 += cfrc_ext[b, 4]
+        f2 += cfrc_ext[b, 5]
+    if f2 > min_fz:
+        G[k, 2] = c[0] - (t1 + c[2] * f0) / f2
+        G[k, 3] = c[1] + (t0 - c[2] * f1) / f2
+    else:
+        G[k, 2] = np.nan
+        G[k, 3] = np.nan
+    G[k, 10], G[k, 11], G[k, 12] = qpos[0], qpos[1], qpos[2]
+    for i in range(2):
+        G[k, 13 + 2 * i] = geom_xpos[soles[i], 0]
+        G[k, 14 + 2 * i] = geom_xpos[soles[i], 1]
+    ex, ey, ez = qpos[0] - P[k, 0], qpos[1] - P[k, 1], qpos[2] - P[k, 2]
+    if ex * ex + ey * ey + ez * ez > fall_distance * fall_distance:
+        return 1
+    for b in range(1, cfrc_ext.shape[0]):
+        if b == feet[0] or b == feet[1]:
+            continue
+        a0, a1, a2 = cfrc_ext[b, 3], cfrc_ext[b, 4], cfrc_ext[b, 5]
+        if b == pelvis_body:
+            a0 -= xfrc[0]
+            a1 -= xfrc[1]
+            a2 -= xfrc[2]
+        if a0 * a0 + a1 * a1 + a2 * a2 > 1e-12:
+            return 2
+    return 0

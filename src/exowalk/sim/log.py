@@ -45,6 +45,7 @@ def log_columns(log: SimLog) -> dict[str, np.ndarray]:
         else:
             for i in range(a.shape[1]):
                 cols[f"{name}_{i}"] = a[:, i]
+    cols.update(log.plant_columns)  # the ground plant's columns (sim/ground.py), if any
     return cols
 
 

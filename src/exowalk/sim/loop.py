@@ -75,6 +75,8 @@ class SimLog:
     wall_s: float
     meta: dict = field(default_factory=dict)
     joints: tuple[str, ...] = JOINTS
+    plant_columns: dict[str, np.ndarray] = field(default_factory=dict)  # the ground plant's log.csv columns
+    ground: dict | None = None  # on the ground: the inputs of analysis.metrics.ground_metrics besides the columns
 
     @property
     def duration(self) -> float:
@@ -105,7 +107,14 @@ class SimLog:
             "at_limit_ticks": int(sum(v["at_limit_ticks"] for v in joints.values())),
             "torque_limit_nm": {j: float(self.torque_limit[i]) for i, j in enumerate(self.joints)},
             **{k: v for k, v in self.meta.items()},
+            **({"ground": self.ground_metrics()} if self.ground is not None else {}),
         }
+
+    def ground_metrics(self) -> dict:
+        """metrics.json's ``ground`` object (:func:`exowalk.analysis.metrics.ground_metrics`)."""
+        from exowalk.analysis.metrics import ground_metrics
+
+        return ground_metrics(self.t, self.plant_columns, self.tau, self.joints, **self.ground)
 
 
 def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -167,6 +176,7 @@ def simulate(
     seed: int | None = None,
     progress: bool = False,
     plant: MujocoPlant | None = None,
+    plan=None,
 ) -> SimLog:
     """Run ``controller`` on the plant tracking ``trajectory`` for ``duration`` seconds.
 
@@ -189,7 +199,12 @@ def simulate(
     progress : bool, default False
         A progress bar on a terminal.
     plant : MujocoPlant, optional
-        A prebuilt plant (default: one built from ``cfg``).
+        A prebuilt plant (default: one built from ``cfg``; on ``plant.condition = "ground"`` a
+        :class:`~exowalk.sim.ground.GroundPlant` whose crutches follow ``plan``'s pelvis).
+    plan : GaitPlan, optional
+        On the ground: the plan whose pelvis path and ZMP the run is held to and judged
+        against (default ``plan_gait(cfg)``). A fall ends the run early: the log then has
+        the ticks up to the fall.
 
     Returns
     -------
@@ -210,11 +225,21 @@ def simulate(
         raise ExowalkError("--duration", f"must be a positive number of seconds, got {duration}")
     n = max(int(round(duration * rate)), 1)
     seed = cfg.plant.seed if seed is None else int(seed)
+    t = np.arange(n) * dt
+    ground = cfg.plant.condition == "ground" or hasattr(plant, "ground_log")
+    if ground and plan is None:
+        from exowalk.planning import plan_gait
+
+        plan = plan_gait(cfg)
     if plant is None:
-        plant = MujocoPlant(cfg, seed=seed, horizon=n * dt, gait_period=trajectory.period)
+        if ground:
+            from exowalk.sim.ground import GroundPlant, pelvis_table
+
+            plant = GroundPlant(cfg, pelvis_table(plan, t), seed=seed, horizon=n * dt, gait_period=trajectory.period)
+        else:
+            plant = MujocoPlant(cfg, seed=seed, horizon=n * dt, gait_period=trajectory.period)
     name = getattr(controller, "name", type(controller).__name__)
 
-    t = np.arange(n) * dt
     QD, DQD, DDQD = reference_table(trajectory, t)
     PHASE = phase_table(trajectory, t).tolist()  # Python floats: ref.phase = PHASE[k] allocates nothing
     Q = np.zeros((n, N_JOINTS))
@@ -252,6 +277,8 @@ def simulate(
                 for key, buf in sig_items:
                     buf[k] = sig[key]
             advance()
+            if ground and plant.fell:
+                break
             if bar is not None and k % chunk == 0:
                 bar[0].update(bar[1], completed=k)
     except ExowalkError as err:
@@ -261,8 +288,22 @@ def simulate(
             bar[0].stop()
     wall = time.perf_counter() - wall0
 
+    plant_columns, ground_info = {}, None
+    if ground:
+        n = k + 1
+        t, QD, DQD, Q, DQ, TAU, TAUC = (a[:n] for a in (t, QD, DQD, Q, DQ, TAU, TAUC))
+        sig_bufs = {key: v[:n] for key, v in sig_bufs.items()}
+        plant_columns, ground_info = _ground_outputs(cfg, plant, plan, t)
     nd = plant._n_dist
     idx = np.arange(n) % nd
+    meta = {
+        "rate_hz": rate,
+        "timestep_s": cfg.plant.timestep,
+        "integrator": cfg.plant.integrator,
+        "motor": cfg.plant.drive.motor,
+        "encoder_quantized": bool(cfg.plant.drive.quantize),
+        "plant": "ground" if ground else "suspended",
+    }
     return SimLog(
         controller=name,
         t=t,
@@ -281,11 +322,41 @@ def simulate(
         periodic_start=float(trajectory.periodic_start),
         seed=seed,
         wall_s=wall,
-        meta={
-            "rate_hz": rate,
-            "timestep_s": cfg.plant.timestep,
-            "integrator": cfg.plant.integrator,
-            "motor": cfg.plant.drive.motor,
-            "encoder_quantized": bool(cfg.plant.drive.quantize),
-        },
+        meta=meta,
+        plant_columns=plant_columns,
+        ground=ground_info,
     )
+
+
+def _ground_outputs(cfg: ExowalkConfig, plant, plan, t: np.ndarray) -> tuple[dict, dict]:
+    """The ground plant's log columns and what :func:`~exowalk.analysis.metrics.ground_metrics`
+    needs besides them (the plan's ZMP and support at the ticks, its multibody ZMP, the feet)."""
+    from exowalk.model.multibody import multibody_zmp
+    from exowalk.sim.ground import GROUND_COLUMNS, SOLE_COLUMNS
+
+    n = len(t)
+    G = plant.ground_log[:n]
+    cols = {c: G[:, i].copy() for i, c in enumerate(GROUND_COLUMNS + SOLE_COLUMNS)}
+    sig = plan.signals
+    tp = np.asarray(sig["t"])
+    dtp = float(tp[1] - tp[0])
+    ip = np.minimum(np.rint(t / dtp).astype(np.int64), len(tp) - 1)
+    cols["zmp_plan_x"] = np.asarray(sig["zmp_x"])[ip].copy()
+    cols["zmp_plan_y"] = np.asarray(sig["zmp_y"])[ip].copy()
+    support = np.asarray(sig["support"])[ip].copy()
+    support[t > tp[-1] + 0.5 * dtp] = np.nan  # past the plan: no planned support
+    mb = multibody_zmp(cfg, plan, every=0.01)
+    info = {
+        "support": support,
+        "mbzmp": (mb["t"], mb["zmp_mb_x"], mb["zmp_mb_y"]),
+        "weight_n": float(plant.gm.weight),
+        "foot": (cfg.body.foot_length, cfg.body.foot_width),
+        "torque_limit": plant.torque_limit.copy(),
+        "fell": bool(plant.fell),
+        "fall_time_s": float(plant.fall_time),
+        "fall_reason": plant.fall_reason,
+        "crutch": {"stiffness_n_per_m": plant.K, "damping_ns_per_m": plant.D, "rot_stiffness_nm_per_rad": plant.Kr,
+                   "rot_damping_nms_per_rad": plant.Dr,
+                   "weight_support": float(cfg.plant.ground.crutch.weight_support)},
+    }
+    return cols, info

@@ -1,0 +1,156 @@
+"""The plant on the ground (``plant.condition = "ground"``): free-floating, crutches, falls.
+
+:class:`GroundPlant` is :class:`~exowalk.sim.plant.MujocoPlant` (same interface, same drive,
+saturation and disturbances on the six joints) on :func:`~exowalk.model.ground.ground_model`.
+The joint controllers track the plan's joint angles while the pelvis floats; the plan's
+pelvis path (upright) is the set-point of the crutches, a spring-damper wrench on the pelvis
+(:func:`~exowalk.sim._kernels.crutch_wrench`, gains by :func:`~exowalk.model.ground.crutch_gains`)
+plus an optional constant body-weight support, applied through ``xfrc_applied`` and held over
+the controller period like the torque.
+
+Per tick k (row k = the state at t_k, the support wrench applied over [t_k, t_k+1)), the
+plant writes one row of ``ground_log`` (:data:`GROUND_COLUMNS`, then :data:`SOLE_COLUMNS`): the vertical ground force of
+each foot and the overall centre of pressure (from MuJoCo's external body wrenches after
+``mj_rnePostConstraint``, NaN below 1 % of the weight: flight), the support wrench, the
+measured pelvis. A fall ends the run: ``fell``, ``fall_time``, ``fall_reason`` say when and
+why (the pelvis more than ``plant.ground.fall_distance`` from its plan, or a body other than
+the soles touching the floor); ``advance`` then does nothing more.
+
+At ``reset(q, dq)`` the pelvis stands upright at the plan's first pose, the joints at ``q`` and
+the ankles at the angles that put both soles flat (:func:`~exowalk.model.ground.flat_foot_ankles`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.errors import ExowalkError
+from exowalk.model.ground import GroundModel, crutch_gains, flat_foot_ankles, ground_model
+from exowalk.sim import _kernels as K
+from exowalk.sim.plant import MujocoPlant
+
+GROUND_COLUMNS = ("grf_l_z", "grf_r_z", "cop_x", "cop_y", "support_fx", "support_fy", "support_fz",
+                  "support_mx", "support_my", "support_mz", "pelvis_x", "pelvis_y", "pelvis_z")
+SOLE_COLUMNS = ("sole_l_x", "sole_l_y", "sole_r_x", "sole_r_y")  # beyond DESIGN.md: where each sole is
+FALL_REASONS = {1: "the pelvis left its plan by more than {d:g} m", 2: "{body} touched the floor"}
+
+
+def pelvis_table(plan, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The plan's pelvis position and velocity at times ``t`` (n,) -> two (n, 3) arrays.
+
+    Beyond the plan's end the last whole cycle repeats, shifted forward by one stride per
+    cycle (the plan's own tiling rule)."""
+    sig = plan.signals
+    tp = np.asarray(sig["t"])
+    P = np.column_stack([sig["pelvis_x"], sig["pelvis_y"], sig["pelvis_z"]])
+    dt = float(tp[1] - tp[0])
+    V = np.gradient(P, dt, axis=0, edge_order=2)
+    t = np.asarray(t, float)
+    per, start = plan.period, plan.periodic_start
+    n_per = int(round(per / dt))
+    last = len(tp) - 1
+    c0 = last - n_per  # first sample of the last whole cycle
+    stride = P[last, 0] - P[c0, 0]
+    idx = np.rint(t / dt).astype(np.int64)
+    out_p, out_v = np.empty((len(t), 3)), np.empty((len(t), 3))
+    inside = idx <= last
+    out_p[inside], out_v[inside] = P[idx[inside]], V[idx[inside]]
+    if (~inside).any():
+        extra = idx[~inside] - c0
+        cyc, off = np.divmod(extra, n_per)
+        out_p[~inside] = P[c0 + off]
+        out_p[~inside, 0] += cyc * stride
+        out_v[~inside] = V[c0 + off]
+    del start
+    return out_p, out_v
+
+
+class GroundPlant(MujocoPlant):
+    """The exoskeleton + wearer on the floor, held by crutches at the plan's pelvis path."""
+
+    def __init__(self, cfg: ExowalkConfig, pelvis_path: tuple[np.ndarray, np.ndarray], seed: int | None = None,
+                 horizon: float | None = None, gait_period: float | None = None,
+                 model: GroundModel | None = None):
+        gm = model if model is not None else ground_model(cfg)
+        super().__init__(cfg, seed=seed, horizon=horizon, gait_period=gait_period, model=gm)
+        self.gm = gm
+        P, V = (np.ascontiguousarray(a, dtype=np.float64) for a in pelvis_path)
+        if P.ndim != 2 or P.shape[1] != 3 or V.shape != P.shape:
+            raise ExowalkError("pelvis_path", "must be two (n, 3) arrays (position, velocity)")
+        self.P, self.V = P, V
+        self.n_rows = len(P)
+        self.K, self.D, self.Kr, self.Dr = crutch_gains(cfg, gm)
+        gr = cfg.plant.ground
+        self.lift = gr.crutch.weight_support * gm.weight
+        self.fall_distance = gr.fall_distance
+        self.min_fz = 0.01 * gm.weight
+        self.ground_log = np.full((self.n_rows, len(GROUND_COLUMNS) + len(SOLE_COLUMNS)), np.nan)
+        self._pb = gm.pelvis_body
+        self._feet = np.array(gm.foot_bodies, dtype=np.int64)
+        self._xfrc = self.data.xfrc_applied[self._pb]
+        self._xipos = self.data.xipos[self._pb]
+        self._cfrc = self.data.cfrc_ext
+        self._qpos_all, self._qvel_all = self.data.qpos, self.data.qvel
+        self._c = self.data.subtree_com[self._pb]
+        self._gxpos = self.data.geom_xpos
+        self._soles = np.array(gm.sole_geoms, dtype=np.int64)
+        self.fell = False
+        self.fall_time = math.nan
+        self.fall_reason = ""
+
+    def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
+        super().reset(q, dq)
+        d, gm = self.data, self.gm
+        d.qpos[0:3] = self.P[0]
+        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[0:3] = self.V[0]
+        d.qpos[gm.ankle_qpos] = flat_foot_ankles(np.asarray(q, float))
+        mujoco.mj_forward(self.model, d)
+        self.ground_log[:] = np.nan
+        self.fell, self.fall_time, self.fall_reason = False, math.nan, ""
+        self._read()
+
+    def _read(self) -> None:
+        k = self.tick
+        if k >= self.n_rows:
+            raise ExowalkError("duration", f"the pelvis path covers {self.n_rows} ticks, not {k + 1}")
+        mujoco.mj_rnePostConstraint(self.model, self.data)
+        code = K.ground_read(self._cfrc, self._c, self._feet, self._pb, self._xfrc, self._qpos_all, self.P, k,
+                             self.fall_distance, self.min_fz, self._gxpos, self._soles, self.ground_log)
+        if code and not self.fell:
+            self.fell = True
+            self.fall_time = self.t
+            if code == 1:
+                self.fall_reason = FALL_REASONS[1].format(d=self.fall_distance)
+            else:
+                self.fall_reason = FALL_REASONS[2].format(body=self._touching())
+
+    def _touching(self) -> str:
+        floor = 0
+        names = set()
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if a == floor and b not in self.gm.sole_geoms:
+                    names.add(mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, b) or f"geom {b}")
+        return ", ".join(sorted(names)) or "a body other than the soles"
+
+    def advance(self) -> None:
+        if self.fell:
+            return
+        K.crutch_wrench(self._qpos_all, self._qvel_all, self.P, self.V, self.tick, self.K, self.D, self.Kr,
+                        self.Dr, self.lift, self._xipos, self._xfrc, self.ground_log)
+        super().advance()
+        if self.tick < self.n_rows:
+            self._read()
+
+    @property
+    def ankle_angles(self) -> np.ndarray:
+        return self.data.qpos[self.gm.ankle_qpos]
+
+
+__all__ = ["FALL_REASONS", "GROUND_COLUMNS", "SOLE_COLUMNS", "GroundPlant", "pelvis_table"]

@@ -1,0 +1,143 @@
+"""The ground plant (plant.condition = "ground", issue 9): model, contact, crutches, falls."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exowalk.config import config_from_dict
+from exowalk.config.control import PDConfig
+from exowalk.control.pd import PDController
+from exowalk.joints import JOINTS
+from exowalk.model.ground import (ANKLES, crutch_gains, flat_foot_ankles, ground_description, ground_model,
+                                  pinocchio_ground)
+from exowalk.planning.trajectory import Reference
+from exowalk.sim.ground import GROUND_COLUMNS, GroundPlant
+
+STIFF = PDConfig(K_cp=[3000.0] * 6, K_cd=[30.0] * 6)  # a wearer who holds the pose
+
+
+def ground_cfg(**ground):
+    return config_from_dict({"plant": {"condition": "ground", "disturbance": {"enabled": False}, "ground": ground}})
+
+
+def stand(cfg, q0, pelvis, seconds=1.5, gains=STIFF):
+    """Hold ``q0`` with a stiff PD, the crutches' set-point fixed at ``pelvis``; returns the plant."""
+    n = int(round(seconds * 1000)) + 1
+    P, V = np.tile(np.asarray(pelvis, float), (n, 1)), np.zeros((n, 3))
+    plant = GroundPlant(cfg, (P, V), horizon=seconds)
+    plant.reset(q0)
+    pd, ref = PDController(gains), Reference()
+    ref.q[:] = q0
+    for k in range(n - 1):
+        plant.apply(pd.step(k * 1e-3, plant.q, plant.dq, ref))
+        plant.advance()
+        assert not plant.fell, plant.fall_reason
+    return plant
+
+
+def straight_pose(cfg):
+    b = cfg.body
+    return np.zeros(6), (0.0, 0.0, b.thigh_length + b.shank_length + b.ankle_height)
+
+
+def col(name):
+    return GROUND_COLUMNS.index(name)
+
+
+def test_free_floating_mass_is_description_plus_hat():
+    from exowalk.model import describe
+    from exowalk.model.upper_body import hat_inertial
+
+    cfg = ground_cfg()
+    desc = describe(cfg)
+    want = desc.moving_mass() + desc.links[0].inertial.mass + hat_inertial(cfg).mass
+    gm = ground_model(cfg)
+    assert gm.mass == pytest.approx(want, rel=1e-12)
+    assert ground_description(cfg).total_mass() == pytest.approx(want, rel=1e-12)
+    pm, _, _ = pinocchio_ground(gm.description)
+    assert sum(i.mass for i in pm.inertias) == pytest.approx(want, rel=1e-12)
+    assert gm.mj.nv == 6 + len(JOINTS) + len(ANKLES)  # free joint, six drives, four passive ankle hinges
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_reset_puts_both_soles_flat(seed):
+    rng = np.random.default_rng(seed)
+    cfg = ground_cfg()
+    q = rng.uniform(-0.3, 0.3, 6)
+    q[[1, 3]] = rng.uniform(0.0, 0.6, 2)  # knees flexed
+    plant = GroundPlant(cfg, (np.array([[0.0, 0.0, 0.9]] * 2), np.zeros((2, 3))), horizon=0.002)
+    plant.reset(q)
+    for g in plant.gm.sole_geoms:
+        R = plant.data.geom_xmat[g].reshape(3, 3)
+        assert np.allclose(R, np.eye(3), atol=1e-12)
+    assert np.allclose(plant.ankle_angles, flat_foot_ankles(q))
+
+
+def test_standing_on_locked_ankles_cop_is_com_projection():
+    """Rigid ankles, no crutch: the body stands on its feet; at rest the CoP is the COM's
+    ground projection and the feet carry the weight."""
+    cfg = ground_cfg(ankle_stiffness=20000.0, ankle_roll_stiffness=20000.0,
+                     crutch={"stiffness": 1e-6, "damping": 0.0, "rot_stiffness": 0.0, "rot_damping": 0.0})
+    q0, pelvis = straight_pose(cfg)
+    plant = stand(cfg, q0, pelvis)
+    G = plant.ground_log[plant.tick]
+    W = plant.gm.weight
+    assert G[col("grf_l_z")] + G[col("grf_r_z")] == pytest.approx(W, rel=0.01)
+    com = plant.data.subtree_com[plant.gm.pelvis_body]
+    assert abs(G[col("cop_x")] - com[0]) < 1e-3
+    assert abs(G[col("cop_y")] - com[1]) < 1e-3
+
+
+def test_standing_force_balance_and_no_chatter():
+    """Default ankles and crutches, quasi-static standing: ground forces + the crutches'
+    vertical force = the weight to 1 %; the soles sink a few mm at most and do not chatter."""
+    cfg = ground_cfg()
+    q0, pelvis = straight_pose(cfg)
+    q0 = q0.copy()
+    q0[[1, 3]] = 0.15  # knees flexed a little, the shanks leaning forward over the feet
+    plant = stand(cfg, q0, pelvis)
+    W = plant.gm.weight
+    G = plant.ground_log[plant.tick - 500:plant.tick]
+    total = G[:, col("grf_l_z")] + G[:, col("grf_r_z")] + G[:, col("support_fz")]
+    assert np.all(np.abs(total / W - 1.0) < 0.01)
+    for c in ("grf_l_z", "grf_r_z"):
+        assert np.std(G[:, col(c)]) < 0.005 * W  # no chatter
+        assert np.all(G[:, col(c)] > 0.3 * W)  # both feet loaded all the time
+    th = cfg.plant.ground.sole_thickness
+    for g in plant.gm.sole_geoms:
+        bottom = plant.data.geom_xpos[g][2] - 0.5 * th
+        assert -0.003 < bottom < 1e-4  # sinks < 3 mm, does not float
+
+
+def test_crutch_rule_and_weight_support():
+    cfg = ground_cfg(crutch={"weight_support": 0.2})
+    gm = ground_model(cfg)
+    K, D, Kr, Dr = crutch_gains(cfg, gm)
+    gr = cfg.plant.ground
+    assert K * gr.fall_distance == pytest.approx(gr.crutch.load_at_fall * gm.weight)
+    assert D == pytest.approx(2 * np.sqrt(K * gm.mass))
+    assert Kr == pytest.approx(K * gm.hat_height ** 2)
+    q0, pelvis = straight_pose(cfg)
+    plant = stand(cfg, q0, pelvis, seconds=1.0)
+    G = plant.ground_log[plant.tick - 1]
+    # at rest on the set-point the crutches carry the support share
+    assert G[col("support_fz")] == pytest.approx(0.2 * gm.weight, rel=0.05)
+
+
+def test_fall_ends_with_when_and_why():
+    """No crutches and a limp wearer: the body falls; the plant says when and why."""
+    cfg = ground_cfg(crutch={"stiffness": 1e-6, "damping": 0.0, "rot_stiffness": 0.0, "rot_damping": 0.0})
+    q0, pelvis = straight_pose(cfg)
+    q0[[1, 3]] = 0.3  # knees bent, nothing holds them
+    n = 3000
+    plant = GroundPlant(cfg, (np.tile(pelvis, (n, 1)), np.zeros((n, 3))), horizon=3.0)
+    plant.reset(q0)
+    zero = np.zeros(6)
+    for _ in range(n - 1):
+        plant.apply(zero)
+        plant.advance()
+        if plant.fell:
+            break
+    assert plant.fell and 0.0 < plant.fall_time < 3.0
+    assert "pelvis" in plant.fall_reason or "touched the floor" in plant.fall_reason
