@@ -28,7 +28,7 @@ from exowalk.cli import plan_cmd  # noqa: E402,F401
 from exowalk.cli import compare_cmd  # noqa: E402,F401
 from exowalk.cli import reproduce_cmd  # noqa: E402,F401
 from exowalk.cli import sweep_cmd  # noqa: E402,F401
-from exowalk.cli import export_cmd  # noqa: E402,F401
+from exowalk.cli import animate_cmd, export_cmd, view_cmd  # noqa: E402,F401
 
 
 def fail(msg: str) -> "typer.Exit":
