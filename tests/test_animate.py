@@ -99,3 +99,16 @@ def test_bad_inputs_are_one_line_exit_2(plan_dir, tmp_path, capsys, monkeypatch)
     assert cli("view", plan_dir) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no display" in err
+
+
+def test_report_section_animates_one_planned_cycle(plan_dir):
+    import json
+
+    from exowalk.analysis.animation import animation_section
+
+    sec = animation_section(plan_dir)
+    (fig,) = sec.figures
+    meta = json.loads((plan_dir / "plan.json").read_text())
+    t0 = meta["periodic_start_s"]
+    with Image.open(plan_dir / fig.path) as im:
+        assert im.n_frames == len(frame_times(t0, t0 + meta["period_s"], 8.0, 2.0))

@@ -442,3 +442,25 @@ def animate(folder: str | Path, out: str | Path, cfg=None, fps: float = 15.0, sp
     finally:
         view.close()
     return {"frames": n, "renderer": used, "path": out, "scene": scene}
+
+
+def animation_section(plan_dir: str | Path, cfg=None, report_dir: str | Path | None = None,
+                      fps: float = 8.0, speed: float = 2.0, size: tuple[int, int] = (360, 270)):
+    """The report's animation of the planned gait: one repeated cycle (plan.json's
+    ``periodic_start_s`` .. + ``period_s``) as ``walk_plan.gif`` beside the plan, drawn by the
+    matplotlib renderer (cheap and the same on every machine), played at ``speed`` x real time."""
+    from exowalk.analysis.report import Figure, Section
+
+    d = Path(plan_dir)
+    meta = json.loads((d / "plan.json").read_text())
+    t0 = float(meta.get("periodic_start_s", 0.0))
+    t1 = t0 + float(meta.get("period_s", 1.0))
+    out = d / "walk_plan.gif"
+    res = animate(d, out, cfg=cfg, fps=fps, speed=speed, renderer="matplotlib", width=size[0], height=size[1],
+                  start=t0, end=t1)
+    rel = os.path.relpath(out, Path(report_dir) if report_dir is not None else d)
+    cap = (f"The planned gait, one repeated cycle ({t0:.2f}-{t1:.2f} s, {res['frames']} frames at {speed:g}x real "
+           "time): the exoskeleton + wearer's legs by forward kinematics of the model (blue left, orange right), "
+           "the COM (red), DCM (blue x) and ZMP (green) of plan.csv, the footsteps (grey squares). "
+           "`exowalk animate DIR --out walk.gif` draws any plan or log folder.")
+    return Section("The planned walk, animated", figures=[Figure(rel, cap)])

@@ -54,6 +54,9 @@ def reproduce(
         write_plan_mbzmp(cfg, plan, folder)
     typer.echo(f"planned {plan.meta['duration_s']:g} s of walking, period {plan.meta['period_s']:g} s")
     sections = plan_sections(folder) + zmp_sections(folder)
+    from exowalk.analysis.animation import animation_section
+
+    sections.append(animation_section(folder, cfg))  # walk_plan.gif: one cycle, small
     cmp_dir = folder / "compare"
     run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True,
                    echo=typer.echo, logs="main")

@@ -1,7 +1,233 @@
-"""Common pydantic base: unknown keys are rejected, assignments are validated."""
+"""Common pydantic base: unknown keys are rejected, assignments are validated, and every
+number is finite and inside a plausible range before anything is computed from it.
 
-from pydantic import BaseModel, ConfigDict
+Every numeric field of a :class:`StrictModel` (a float or int, or the floats/ints of a
+list, tuple or nested list) is checked, before its own validators run, against the
+intersection of
+
+- the bounds the field declares: ``Field(gt=, ge=, lt=, le=)``, a constrained type
+  (``PositiveFloat`` is ``> 0``), or, for the values of a list, ``Field(...,
+  json_schema_extra=each(ge=0, le=1))``; and
+- the default range of its unit, the first ``[unit]`` of its description
+  (:data:`UNIT_RANGES`: durations up to an hour, lengths up to 3 m, masses up to 500 kg,
+  angles up to one turn, ...); a field without a unit (gains, ratios, counts) is bounded by
+  ``|x| <= 1e6``.
+
+NaN and +-inf are never accepted. The error names the field (pydantic's location, which
+``exowalk.config`` turns into the dotted path) and the range, e.g.
+``gait.step.T_S: must be a finite number in (0, 3600] s (got inf)``.
+:func:`field_range` gives the range of a field as that text (for documentation).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import annotated_types as at
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
+from pydantic.fields import FieldInfo
+
+#: default range (lower, upper) of a field by the unit in its description
+UNIT_RANGES: dict[str, tuple[float, float]] = {
+    "s": (0.0, 3600.0),  # durations: up to an hour
+    "ms": (0.0, 3.6e6),
+    "m": (-3.0, 3.0),  # lengths, heights, positions
+    "kg": (0.0, 500.0),
+    "kg m^2": (0.0, 100.0),
+    "deg": (-360.0, 360.0),
+    "rad": (-2.0 * math.pi, 2.0 * math.pi),
+    "rad/s": (-100.0, 100.0),
+    "m/s^2": (-100.0, 100.0),
+    "Hz": (0.0, 1e5),
+    "1/s": (0.0, 1e5),
+    "N m": (-1e4, 1e4),
+    "A": (0.0, 1e3),
+    "r/min": (0.0, 1e6),
+    "bit/s": (0.0, 1e8),
+}
+#: range of a numeric field whose description names no unit of UNIT_RANGES
+DEFAULT_RANGE: tuple[float, float] = (-1e6, 1e6)
+
+_UNIT = re.compile(r"\[([^\]]+)\]")
+
+
+def each(**bounds: float) -> dict[str, Any]:
+    """``json_schema_extra`` for a list field: bounds (gt, ge, lt, le) of each of its values."""
+    unknown = set(bounds) - {"gt", "ge", "lt", "le"}
+    if unknown:
+        raise TypeError(f"each() takes gt, ge, lt, le, not {sorted(unknown)}")
+    return {"each": bounds}
+
+
+@dataclass(frozen=True)
+class Range:
+    """The closed or open interval a numeric field's values must lie in."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+    unit: str = ""
+
+    def holds(self, x: float) -> bool:
+        if not math.isfinite(x):
+            return False
+        above = x > self.lo if self.lo_open else x >= self.lo
+        below = x < self.hi if self.hi_open else x <= self.hi
+        return above and below
+
+    def __str__(self) -> str:
+        text = f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}{')' if self.hi_open else ']'}"
+        return f"{text} {self.unit}" if self.unit else text
+
+
+def _is_numeric(annotation: Any) -> bool:
+    """Whether a field's type holds floats or ints (bool excluded), alone or in containers."""
+    if annotation is bool:
+        return False
+    if annotation in (float, int):
+        return True
+    origin = typing.get_origin(annotation)
+    if origin is typing.Literal:
+        return False
+    if origin is typing.Annotated:
+        return _is_numeric(typing.get_args(annotation)[0])
+    if origin in (list, tuple, dict, typing.Union, types.UnionType, set, frozenset):
+        args = typing.get_args(annotation)
+        if origin is dict:
+            args = args[1:]
+        return any(_is_numeric(a) for a in args if a is not Ellipsis)
+    return False
+
+
+def _inner_metadata(annotation: Any):
+    """Constraints of ``Annotated`` types inside a field's type (``PositiveFloat | None``)."""
+    if typing.get_origin(annotation) is typing.Annotated:
+        yield from typing.get_args(annotation)[1:]
+    for a in typing.get_args(annotation):
+        if typing.get_origin(annotation) is not typing.Annotated:
+            yield from _inner_metadata(a)
+
+
+def _declared(info: FieldInfo) -> dict[str, float]:
+    """gt/ge/lt/le that the field declares for its value (scalars) or its values (lists)."""
+    out: dict[str, float] = {}
+    for m in [*_inner_metadata(info.annotation), *info.metadata]:
+        for key, kind in (("gt", at.Gt), ("ge", at.Ge), ("lt", at.Lt), ("le", at.Le)):
+            if isinstance(m, kind):
+                out[key] = float(getattr(m, key))
+        if isinstance(m, at.Interval):
+            out.update({k: float(v) for k in ("gt", "ge", "lt", "le") if (v := getattr(m, k)) is not None})
+    extra = info.json_schema_extra
+    if isinstance(extra, dict) and isinstance(extra.get("each"), dict):
+        out.update({k: float(v) for k, v in extra["each"].items()})  # type: ignore[arg-type]
+    return out
+
+
+def range_of(info: FieldInfo) -> Range:
+    """The range of a numeric field: its declared bounds within the default of its unit."""
+    unit = ""
+    for u in _UNIT.findall(info.description or ""):
+        if u in UNIT_RANGES:
+            unit = u
+            break
+    lo, hi = UNIT_RANGES.get(unit, DEFAULT_RANGE)
+    lo_open = hi_open = False
+    d = _declared(info)
+    if "gt" in d or "ge" in d:
+        lo, lo_open = (d["gt"], True) if "gt" in d else (d["ge"], False)
+    if "lt" in d or "le" in d:
+        hi, hi_open = (d["lt"], True) if "lt" in d else (d["le"], False)
+    return Range(lo, hi, lo_open, hi_open, unit)
+
+
+def _is_integer(annotation: Any) -> bool:
+    """Whether every number a field's type holds is an int."""
+    if annotation is int:
+        return True
+    args = [a for a in typing.get_args(annotation) if a is not type(None) and a is not Ellipsis]
+    if typing.get_origin(annotation) is typing.Annotated:
+        args = args[:1]
+    return bool(args) and all(_is_integer(a) for a in args if _is_numeric(a))
+
+
+#: pydantic errors of a number's type or bounds: reported as the field's range instead
+_NUMBER_ERRORS = {
+    "float_parsing", "float_type", "int_parsing", "int_type", "int_from_float", "finite_number",
+    "greater_than", "greater_than_equal", "less_than", "less_than_equal", "bool_parsing",
+}
+
+
+def _numbers(v: Any):
+    """The numbers (not bools) in a value, through lists, tuples and dicts."""
+    if isinstance(v, bool):
+        return
+    if isinstance(v, (int, float)):
+        yield v
+    elif isinstance(v, (list, tuple)):
+        for x in v:
+            yield from _numbers(x)
+    elif isinstance(v, dict):
+        for x in v.values():
+            yield from _numbers(x)
+
+
+def _problem(rng: Range, is_list: bool, integer: bool) -> str:
+    kind = "an integer" if integer else "a finite number"
+    return f"{'each value must be' if is_list else 'must be'} {kind} in {rng}"
+
+
+def _check(v: Any, rng: Range, is_list: bool, integer: bool) -> None:
+    for x in _numbers(v):
+        try:
+            ok = rng.holds(float(x))
+        except OverflowError:  # an int too large for a float
+            ok = False
+        if not ok:
+            raise ValueError(_problem(rng, is_list, integer))
+
+
+def field_range(model: type[BaseModel], name: str) -> str | None:
+    """The range of ``model``'s field ``name`` as text, or None for a non-numeric field."""
+    ranges = getattr(model, "_ranges", {})
+    return str(ranges[name]) if name in ranges else None
 
 
 class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+    #: range of each numeric field, filled when a subclass is defined
+    _ranges: ClassVar[dict[str, Range]] = {}
+    #: the numeric fields whose numbers are all ints
+    _integer: ClassVar[frozenset[str]] = frozenset()
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        cls._ranges = {
+            name: range_of(info) for name, info in cls.model_fields.items() if _is_numeric(info.annotation)
+        }
+        cls._integer = frozenset(n for n in cls._ranges if _is_integer(cls.model_fields[n].annotation))
+
+    @field_validator("*", mode="wrap")
+    @classmethod
+    def _finite_in_range(cls, v: Any, handler: Any, info: ValidationInfo) -> Any:
+        rng = cls._ranges.get(info.field_name or "")
+        if rng is None:
+            return handler(v)
+        is_list = isinstance(v, (list, tuple, dict))
+        integer = info.field_name in cls._integer
+        _check(v, rng, is_list, integer)  # the input as given (before pydantic's own constraints) ...
+        try:
+            out = handler(v)
+        except ValidationError as err:  # "abc", 1.5 for an int: the same one line with the range
+            if all(e["type"] in _NUMBER_ERRORS for e in err.errors()):
+                raise ValueError(_problem(rng, is_list, integer)) from None
+            raise
+        _check(out, rng, is_list, integer)  # ... and as parsed ("inf" as a string parses to inf)
+        return out

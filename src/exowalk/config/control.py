@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from exowalk.config.base import StrictModel
+from exowalk.config.base import StrictModel, each
 from exowalk.joints import N_JOINTS
 
 
@@ -21,8 +21,9 @@ def _six_positive(name: str, v: list[float]) -> list[float]:
 class PDConfig(StrictModel):
     """tau = -K_cp e - K_cd de (Section IV-B)."""
 
-    K_cp: list[float] = Field(default_factory=lambda: [250.0, 80.0, 250.0, 60.0, 250.0, 250.0])
-    K_cd: list[float] = Field(default_factory=lambda: [0.5, 0.6, 0.5, 0.2, 1.0, 1.0])
+    K_cp: list[float] = Field(default_factory=lambda: [250.0, 80.0, 250.0, 60.0, 250.0, 250.0],
+                              json_schema_extra=each(gt=0.0))
+    K_cd: list[float] = Field(default_factory=lambda: [0.5, 0.6, 0.5, 0.2, 1.0, 1.0], json_schema_extra=each(gt=0.0))
 
     @field_validator("K_cp", "K_cd")
     @classmethod
@@ -44,11 +45,14 @@ class ARCConfig(StrictModel):
     tau = tau1 + tau2 - Q2_hat (56), clipped to +-torque_limit.
     """
 
-    Lambda: list[float] = Field(default_factory=lambda: [420.0, 500.0, 420.0, 550.0, 400.0, 400.0])
-    kappa: list[float] = Field(default_factory=lambda: [0.05, 0.02, 0.05, 0.02, 0.1, 0.1])
-    alpha: list[float] = Field(default_factory=lambda: [0.1] * 6)
-    Gamma: list[float] = Field(default_factory=lambda: [2.2] * 6)
-    K_d: list[float] = Field(default_factory=lambda: [0.0025] * 6, description="observer gain (51)")
+    Lambda: list[float] = Field(default_factory=lambda: [420.0, 500.0, 420.0, 550.0, 400.0, 400.0],
+                                json_schema_extra=each(gt=0.0))
+    kappa: list[float] = Field(default_factory=lambda: [0.05, 0.02, 0.05, 0.02, 0.1, 0.1],
+                               json_schema_extra=each(gt=0.0))
+    alpha: list[float] = Field(default_factory=lambda: [0.1] * 6, json_schema_extra=each(gt=0.0))
+    Gamma: list[float] = Field(default_factory=lambda: [2.2] * 6, json_schema_extra=each(gt=0.0))
+    K_d: list[float] = Field(default_factory=lambda: [0.0025] * 6, description="observer gain (51)",
+                             json_schema_extra=each(gt=0.0))
     Phi: PositiveFloat = Field(5.0, description="RBF adaptation gain, Phi_i = Phi I (50)")
     rho: PositiveFloat = Field(
         0.1, description="sigma-modification of (50); not given by the paper (docs/interpretation.md)"
@@ -66,14 +70,15 @@ class ARCConfig(StrictModel):
     )
     ddq_cutoff_hz: PositiveFloat = Field(20.0, description="cut-off of the ddq low-pass [Hz]")
     torque_limit: list[float] | None = Field(
-        None, description="|tau| limit per joint [N m]; default: the plant's drive limit, if it has one"
+        None, description="|tau| limit per joint [N m]; default: the plant's drive limit, if it has one",
+        json_schema_extra=each(gt=0.0),
     )
     memory: Literal["time", "phase"] = Field(
         "time", description="index of the repetitive memory phi_hat(t - T): controller tick since the "
         "periodic start (the paper) or gait phase of the reference (survives a change of walking speed)"
     )
     phase_bins: int | None = Field(
-        None, description="bins of the phase memory per gait cycle (>= 2); default round(T / dt)"
+        None, ge=2, description="bins of the phase memory per gait cycle (>= 2); default round(T / dt)"
     )
 
     @field_validator("phase_bins")

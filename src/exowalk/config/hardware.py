@@ -18,7 +18,7 @@ from typing import Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from exowalk.config.base import StrictModel
+from exowalk.config.base import StrictModel, each
 from exowalk.joints import N_JOINTS
 
 _D = math.pi / 180.0
@@ -38,8 +38,8 @@ def _six(name: str, v: list[float], positive: bool = True) -> list[float]:
 class DriveConfig(StrictModel):
     """Scaling between drive units (counts, per mille of rated torque) and joint SI units."""
 
-    gear_ratio: PositiveFloat = Field(160.0, description="motor turns per joint turn (harmonic drive)")
-    counts_per_rev: PositiveInt = Field(2000, description="encoder counts per motor turn (quadrature)")
+    gear_ratio: PositiveFloat = Field(160.0, le=1000.0, description="motor turns per joint turn (harmonic drive)")
+    counts_per_rev: PositiveInt = Field(2000, le=2**24, description="encoder counts per motor turn (quadrature)")
     rated_torque: PositiveFloat = Field(0.177, description="motor rated torque 0x6076 [N m]")
     efficiency: float = Field(
         0.8, gt=0.0, le=1.0, description="gear efficiency used in the torque scaling (as plant.drive.efficiency)"
@@ -53,6 +53,7 @@ class DriveConfig(StrictModel):
     zero_counts: list[float] = Field(
         default_factory=lambda: [0.0] * N_JOINTS,
         description="encoder count at joint angle 0, per joint (incremental encoders: from homing)",
+        json_schema_extra=each(ge=-(2.0**31), le=2.0**31),
     )
 
     @field_validator("polarity")
@@ -91,7 +92,8 @@ class CanopenConfig(StrictModel):
 class EthercatConfig(StrictModel):
     ifname: str = Field("eth0", description="network interface the EtherCAT segment is on")
     slaves: list[int] = Field(
-        default_factory=lambda: [0, 1, 2, 3, 4, 5], description="slave position (0-based) per joint"
+        default_factory=lambda: [0, 1, 2, 3, 4, 5], description="slave position (0-based) per joint",
+        json_schema_extra=each(ge=0, le=65535),
     )
 
 
@@ -177,7 +179,7 @@ class HardwareConfig(StrictModel):
     start_ramp: float = Field(2.0, ge=0.0, description="ramp from the current pose onto the gait [s]")
     stop_fade: float = Field(0.5, ge=0.0, description="torque fade on stop [s]")
     realtime: bool = Field(True, description="try CPU affinity, SCHED_FIFO and mlockall")
-    cpu: int | None = Field(None, description="CPU to pin the loop to (default: the last allowed one)")
+    cpu: int | None = Field(None, ge=0, le=4095, description="CPU to pin the loop to (default: the last allowed one)")
     priority: int = Field(80, ge=1, le=99, description="SCHED_FIFO priority")
     spin: float = Field(0.0002, ge=0.0, description="busy-wait this long before each deadline [s]")
     log_flush: float = Field(0.02, gt=0.0, le=0.05, description="log writer drain interval [s] (<= 50 ms)")

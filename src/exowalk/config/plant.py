@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from exowalk.config.base import StrictModel
+from exowalk.config.base import StrictModel, each
 from exowalk.joints import JOINTS, N_JOINTS
 
 
@@ -41,7 +41,7 @@ class DriveConfig(StrictModel):
     """
 
     motor: str = Field("Maxon RE 40 148867 (150 W, 48 V)", description="motor, by name")
-    ratio: PositiveFloat = Field(160.0, description="harmonic-drive reduction")
+    ratio: PositiveFloat = Field(160.0, le=1000.0, description="harmonic-drive reduction")
     rotor_inertia: NonNegativeFloat = Field(142e-7, description="rotor inertia [kg m^2] (142 g cm^2)")
     torque_constant: PositiveFloat = Field(0.0603, description="torque constant [N m/A]")
     peak_current: PositiveFloat = Field(8.0, description="peak current the servo drive allows [A]")
@@ -51,12 +51,14 @@ class DriveConfig(StrictModel):
         None, description="per-joint output torque limit [N m]; default from the motor"
     )
     viscous: list[float] = Field(
-        default_factory=lambda: [1.0] * N_JOINTS, description="viscous friction at the output [N m s/rad]"
+        default_factory=lambda: [1.0] * N_JOINTS, description="viscous friction at the output [N m s/rad]",
+        json_schema_extra=each(ge=0.0, le=1e4),
     )
     coulomb: list[float] = Field(
-        default_factory=lambda: [0.5] * N_JOINTS, description="Coulomb friction at the output [N m]"
+        default_factory=lambda: [0.5] * N_JOINTS, description="Coulomb friction at the output [N m]",
+        json_schema_extra=each(ge=0.0),
     )
-    encoder_counts: PositiveInt = Field(2000, description="encoder counts per motor turn (500 CPT x4)")
+    encoder_counts: PositiveInt = Field(2000, le=2**24, description="encoder counts per motor turn (500 CPT x4)")
     quantize: bool = Field(False, description="quantise the measured angle to encoder counts")
 
     @field_validator("viscous", "coulomb")
@@ -93,9 +95,9 @@ class ExoLinksConfig(StrictModel):
 class LimitsConfig(StrictModel):
     """Joint ranges [deg] (MARCH IV, shared/reference-data.md), + = flexion / abduction."""
 
-    hip_pitch: tuple[float, float] = (-21.0, 99.0)
-    hip_roll: tuple[float, float] = (-18.5, 16.0)
-    knee: tuple[float, float] = (-5.0, 112.0)
+    hip_pitch: tuple[float, float] = Field((-21.0, 99.0), description="hip flexion range (low, high) [deg]")
+    hip_roll: tuple[float, float] = Field((-18.5, 16.0), description="hip abduction range (low, high) [deg]")
+    knee: tuple[float, float] = Field((-5.0, 112.0), description="knee flexion range (low, high) [deg]")
     enabled: bool = True
 
     @field_validator("hip_pitch", "hip_roll", "knee")
@@ -131,12 +133,14 @@ class DisturbanceConfig(StrictModel):
         None, description="per joint, phase of each harmonic [rad]; default: fixed spread"
     )
     noise_rms: list[float] = Field(
-        default_factory=lambda: [0.5, 0.3, 0.5, 0.3, 0.3, 0.3], description="RMS of D_d noise [N m]"
+        default_factory=lambda: [0.5, 0.3, 0.5, 0.3, 0.3, 0.3], description="RMS of D_d noise [N m]",
+        json_schema_extra=each(ge=0.0),
     )
     noise_cutoff_hz: PositiveFloat = Field(5.0, description="band limit of the noise [Hz]")
     bump_rate_hz: NonNegativeFloat = Field(0.2, description="mean rate of bumps [1/s]")
     bump_amplitude: list[float] = Field(
-        default_factory=lambda: [3.0, 2.0, 3.0, 2.0, 1.5, 1.5], description="bump peak [N m]"
+        default_factory=lambda: [3.0, 2.0, 3.0, 2.0, 1.5, 1.5], description="bump peak [N m]",
+        json_schema_extra=each(ge=0.0),
     )
     bump_duration: PositiveFloat = Field(0.1, description="length of one bump [s]")
 
@@ -232,7 +236,7 @@ class GroundConfig(StrictModel):
 
 class PlantConfig(StrictModel):
     timestep: PositiveFloat = Field(0.0005, description="MuJoCo integration step [s]")
-    seed: int = Field(0, description="seed of the non-periodic disturbance")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="seed of the non-periodic disturbance")
     integrator: Literal["implicitfast", "rk4", "euler", "implicit"] = Field(
         "implicitfast", description="MuJoCo integrator"
     )
