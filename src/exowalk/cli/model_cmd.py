@@ -39,12 +39,14 @@ def export(
         if kind == fmt:
             shutil.copyfile(src, out)
         elif fmt == "mjcf":
-            import mujoco
-
             from exowalk.model import plant_model
+            from exowalk.model.user import user_mjcf
 
-            m = plant_model(cfg).mj  # validates the joint map and masses, compiles the URDF
-            mujoco.mj_saveLastXML(str(out), m)
+            plant_model(cfg)  # validates the joint map and masses, compiles the URDF
+            try:  # the model as the simulator compiles it: signs applied, the drive's armature
+                out.write_text(user_mjcf(cfg))
+            except OSError as err:
+                raise ExowalkError("--out", f"cannot write {out}: {err.strerror}") from None
         else:
             raise ExowalkError("--format", "a user MJCF model cannot be exported as URDF")
     else:

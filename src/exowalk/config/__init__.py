@@ -103,7 +103,8 @@ def load_config(path: str | Path | None = None) -> ExowalkConfig:
     path : str or Path, optional
         A TOML file whose tables (``[gait.step]``, ``[control.pd]``, ``[plant.user_model]``,
         ...) override the defaults; units as in ``exowalk config show`` (SI: m, s, kg, N m,
-        rad; joint ranges in degrees). None: the paper's parameters.
+        rad; joint ranges in degrees). None: the paper's parameters. A relative
+        ``plant.user_model.path`` is read relative to the file's folder.
 
     Returns
     -------
@@ -123,6 +124,10 @@ def load_config(path: str | Path | None = None) -> ExowalkConfig:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ExowalkError("--config", f"{p} is not valid TOML: {err}") from None
+    # a relative plant.user_model.path is read relative to the TOML file, wherever exowalk runs
+    um = data.get("plant", {}).get("user_model") if isinstance(data.get("plant"), dict) else None
+    if isinstance(um, dict) and isinstance(um.get("path"), str) and not Path(um["path"]).is_absolute():
+        um["path"] = str(p.parent / um["path"])
     return config_from_dict(data)
 
 

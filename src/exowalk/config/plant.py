@@ -170,12 +170,18 @@ class UserModelConfig(StrictModel):
     """A user's own exoskeleton (URDF or MJCF) instead of the built-in one.
 
     ``joints`` maps each exowalk joint (lhp, lkp, rhp, rkp, rhr, lhr) to the model's joint
-    name; all six are needed. The model's own masses, inertias and axes are used as they are:
-    the user's axes must follow exowalk's signs (+ = flexion, + = abduction).
+    name; all six are needed. The model's own masses, inertias and axes are used as they are;
+    ``signs`` (-1 for a joint whose axis turns the other way) brings them to exowalk's signs
+    (+ = flexion, + = abduction); see docs/own-exoskeleton.md.
     """
 
     path: Path
     joints: dict[str, str]
+    signs: dict[str, int] = Field(
+        default_factory=dict,
+        description="per exowalk joint, +1 (the file turns as exowalk) or -1 (the other way: "
+        "loaded with the axis negated and the range mirrored); unset joints +1 (exowalk.model.user)",
+    )
 
     @field_validator("joints")
     @classmethod
@@ -186,6 +192,17 @@ class UserModelConfig(StrictModel):
         missing = [j for j in JOINTS if j not in v]
         if missing:
             raise ValueError(f"missing joint(s) {missing}: all six must be mapped")
+        return v
+
+    @field_validator("signs")
+    @classmethod
+    def _plus_minus_one(cls, v):
+        unknown = [k for k in v if k not in JOINTS]
+        if unknown:
+            raise ValueError(f"unknown exowalk joint(s) {unknown}; known: {list(JOINTS)}")
+        bad = {k: s for k, s in v.items() if s not in (1, -1)}
+        if bad:
+            raise ValueError(f"each sign must be 1 or -1, got {bad}")
         return v
 
 
