@@ -351,3 +351,54 @@ def test_no_drive_on_the_bus_is_one_clear_error(no_thread_leak):
         bus.open()
     assert "node 1" in e.value.field and "SDO" in e.value.problem
     assert bus.network is None  # disconnected
+
+
+def test_the_simulated_drives_carry_the_mujoco_leg(no_thread_leak):
+    """Under the same torque sequence the CAN-simulated drives and a MuJoCo plant of their own
+    agree on the joints' motion to an encoder count (gravity and coupling included)."""
+    from exowalk.sim.plant import MujocoPlant
+
+    cfg = ExowalkConfig()
+    cfg.control.rate_hz = 250
+    hw = _hw(polarity=[1.0, -1.0, 1.0, 1.0, -1.0, 1.0], zero_counts=[0.0, 0.0, 1000.0, 0.0, 0.0, -70.0])
+    q0 = np.array([0.3, 0.4, -0.1, 0.2, 0.05, -0.05])
+    bus = CanopenBus(hw, q0=q0, plant_cfg=cfg)
+    unit = 0.177 * 160 * 0.8 / 1000  # N m at the joint per per mille
+    K = 60
+    k = np.arange(K)[:, None]
+    taus = np.array([4.0, -3.0, 2.0, 5.0, -1.5, 1.0]) * np.sin(2 * np.pi * k / 40 + np.arange(6))
+    got = []
+    try:
+        bus.open()
+        bus.enable()
+        time.sleep(0.1)
+        st = JointState()
+        bus.read(st)
+        plant = bus.plant
+        tick0 = plant.tick  # the SYNCs of the set-up moved the leg with zero torque
+        for i in range(K):
+            bus.write(taus[i])
+            deadline = time.monotonic() + 1.0
+            while plant.tick < tick0 + i + 1 or not st.fresh.all():
+                time.sleep(0.0005)
+                bus.read(st) if plant.tick >= tick0 + i + 1 else None
+                assert time.monotonic() < deadline
+            got.append(st.q.copy())
+            st.fresh[:] = False
+    finally:
+        bus.close()
+    ref = MujocoPlant(cfg)
+    ref.reset(q0)
+    zero = np.zeros(6)
+    for _ in range(tick0):
+        ref.apply(zero)
+        ref.advance()
+    expect = []
+    for i in range(K):
+        ref.apply(np.rint(taus[i] / unit) * unit)  # what the drives make of it: whole per mille
+        ref.advance()
+        expect.append(ref.q.copy())
+    got, expect = np.array(got), np.array(expect)
+    count = 2 * math.pi / (2000 * 160)
+    assert np.abs(expect - q0).max() > 0.02  # the leg really moved (gravity and torques)
+    np.testing.assert_allclose(got, expect, atol=1.01 * count)

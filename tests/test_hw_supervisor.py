@@ -9,11 +9,11 @@ import pytest
 from exowalk.config import ExowalkConfig
 from exowalk.config.hardware import HardwareConfig
 from exowalk.control.pd import PDController
-from exowalk.hardware.backends import synthetic_trajectory
 from exowalk.hardware.bus import JointState, MockBus
 from exowalk.hardware.supervisor import UNTRUSTED, SafetyState, Supervisor, Trip, stale_limit
 from exowalk.joints import INDEX, N_JOINTS
 from exowalk.planning.trajectory import Reference
+from exowalk.hardware.backends import synthetic_trajectory
 from test_hw_supervisor_kernel import ReferenceSupervisor
 
 P = 0.001
@@ -175,7 +175,7 @@ def test_stale_feedback_trips_in_the_cycle_after_max_stale_cycles_not_before():
     f = Feeder()
     f.run_nominal(20)
     n = f.sup.max_stale_cycles
-    assert n == stale_limit(f.cfg) == 10  # the default at 1 ms
+    assert n == stale_limit(f.cfg) == 19  # the default at 1 ms
     for i in range(n):
         f.nominal(f.k)
         f.meas.fresh[1] = False
@@ -193,7 +193,7 @@ def test_the_stale_default_follows_the_period():
     for period in (0.001, 0.002, 0.004, 0.01):
         cfg.period = period
         got[period] = stale_limit(cfg)
-    assert got == {0.001: 10, 0.002: 5, 0.004: 2, 0.01: 2}
+    assert got == {0.001: 19, 0.002: 9, 0.004: 4, 0.01: 2}
     cfg.safety.max_stale_cycles = 4
     assert stale_limit(cfg) == 4
 
@@ -495,3 +495,21 @@ def test_check_reference_refuses_what_the_supervisor_would_stop():
     assert "lkp" in e.value.problem
     cfg.safety.q_max[1] = math.radians(48.0)  # inside the limit, in the soft zone: a warning
     assert any("lkp" in w for w in check_reference(traj, cfg))
+
+
+def test_a_sample_the_bus_dates_later_may_carry_more_motion():
+    """A late frame followed by a punctual one: no read was stale, but two frames came by this
+    read, so the bus says the two samples lie two periods apart (``meas.periods``)."""
+    s = HardwareConfig().safety
+    for periods, trips in ((1, True), (2, False)):
+        f = Feeder()
+        f.run_nominal(20)
+        f.nominal(f.k)
+        f.meas.q[3] = f.sup.q_fresh[3] + 1.5 * s.jump_limit
+        f.ref.q[3] = f.meas.q[3]
+        f.meas.periods[3] = periods
+        tau = f.step()
+        if trips:
+            check_trip(f, tau, Trip.ENCODER_JUMP, 3)
+        else:
+            assert f.sup.fired == 0

@@ -66,7 +66,7 @@ class ReferenceSupervisor(Supervisor):
             self._fire(Trip.SENSOR_NAN, j, float(q[j]) if not np.isfinite(q[j]) else float(dq[j]), 0.0)
         else:
             d = np.abs(q - self.q_fresh)
-            allowed = lim[L_JUMP] * (stale + 1)
+            allowed = lim[L_JUMP] * np.maximum(stale + 1, meas.periods)
             jumped = fresh & (d > allowed)  # NaN before the first sample compares False
             if jumped.any():
                 j = first(jumped)
@@ -125,7 +125,8 @@ _vec = st.lists(_val, min_size=N_JOINTS, max_size=N_JOINTS)
 _bools = st.lists(st.booleans(), min_size=N_JOINTS, max_size=N_JOINTS)
 _cycle = st.fixed_dictionaries({
     "q": _vec, "dq": _vec, "ref_q": _vec, "ref_dq": _vec, "tau": _vec,
-    "fresh": _bools, "fault": _bools, "alive": _bools, "enabled": _bools,
+    "fresh": _bools, "periods": st.lists(st.integers(1, 3), min_size=N_JOINTS, max_size=N_JOINTS),
+    "fault": _bools, "alive": _bools, "enabled": _bools,
     "estop": st.booleans(), "overrun": st.booleans(), "gap": st.sampled_from([1.0, 1.0, 1.0, 30.0]),
     "settle": st.integers(0, 3), "nudge": st.sampled_from([0.0, 0.0, 0.015, 0.03]),
 })
@@ -148,6 +149,7 @@ def test_kernel_and_python_reference_agree(cycles, armed):
             meas.q[:] = np.array(c["q"]) + i * c["nudge"]  # repeated cycles: still, or moving
             meas.dq[:] = c["dq"]
             meas.fresh[:] = c["fresh"]
+            meas.periods[:] = c["periods"]
             meas.fault[:] = c["fault"]
             meas.alive[:] = c["alive"]
             meas.enabled[:] = c["enabled"]

@@ -127,7 +127,7 @@ class SafetyConfig(StrictModel):
     stuck_speed: PositiveFloat = Field(0.1, description="reference speed above which a joint must move [rad/s]")
     max_stale_cycles: PositiveInt | None = Field(
         None, le=10000, description="more stale samples in a row than this trip stale_feedback; default: the "
-        "periods in 10 ms, at least 2 (10 at 1 ms, 2 at 4 ms)",
+        "periods a joint at its velocity limit takes to cross soft_zone, at least 2 (19 at 1 ms, 4 at 4 ms)",
     )
     watchdog_periods: PositiveFloat = Field(20.0, description="a gap between cycle starts above this many periods trips")
     safe_damping: list[float] = Field(

@@ -36,7 +36,7 @@ def open_backend(name: str, cfg: ExowalkConfig, q0: np.ndarray | None = None):
     elif name == "canopen":
         from exowalk.hardware.canopen_transport import CanopenBus
 
-        bus = CanopenBus(hw, q0=q0)
+        bus = CanopenBus(hw, q0=q0, plant_cfg=cfg)  # simulated drives carry the MuJoCo leg
     elif name == "ethercat":
         from exowalk.hardware.ethercat_transport import EthercatBus
 

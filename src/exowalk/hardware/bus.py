@@ -26,7 +26,10 @@ from exowalk.joints import N_JOINTS
 class JointState:
     """Measured state of the joints, filled in place by :meth:`JointBus.read`.
 
-    ``fresh[j]`` is True when joint ``j``'s sample is new since the previous read;
+    ``fresh[j]`` is True when joint ``j``'s sample is new since the previous read (a stale
+    sample repeats the last fresh one); ``periods[j]``, for a fresh sample, how many periods it
+    lies after the previous fresh one, as far as the bus can tell (1 when it cannot: then the
+    supervisor counts the stale cycles between them);
     ``fault[j]`` when its drive reports a fault; ``alive[j]`` when its drive is heard from
     (heartbeat); ``enabled[j]`` when it is in *Operation enabled*; ``estop`` is the bus's
     e-stop input (e.g. a drive digital input).
@@ -36,6 +39,7 @@ class JointState:
     dq: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))
     tau: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))
     fresh: np.ndarray = field(default_factory=lambda: np.ones(N_JOINTS, dtype=bool))
+    periods: np.ndarray = field(default_factory=lambda: np.ones(N_JOINTS, dtype=np.int64))
     fault: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS, dtype=bool))
     alive: np.ndarray = field(default_factory=lambda: np.ones(N_JOINTS, dtype=bool))
     enabled: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS, dtype=bool))
@@ -122,6 +126,7 @@ class MockBus:
         out.dq[:] = self.dq
         out.tau[:] = self.tau_applied
         out.fresh[:] = True
+        out.periods[:] = 1
         out.fault[:] = False
         out.alive[:] = True
         out.enabled[:] = self.enabled

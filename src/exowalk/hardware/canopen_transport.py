@@ -13,7 +13,9 @@ Set-up (``open``), per drive, by expedited SDO in NMT pre-operational:
   the count, write the entries, set the count, enable;
 - modes of operation 0x6060 = 10 (cyclic synchronous torque), target torque 0;
 
-then NMT start. Each cycle ``write`` sends every drive's RPDO1 and then one SYNC; the drives
+then NMT start. On the ``virtual`` interface simulated drives answer
+(:mod:`exowalk.hardware.sim_drive`); given ``plant_cfg`` they carry the MuJoCo exoskeleton +
+wearer (:class:`~exowalk.hardware.sim_drive.PlantJoints`). Each cycle ``write`` sends every drive's RPDO1 and then one SYNC; the drives
 apply the RPDOs at the SYNC and answer with their TPDOs, which the canopen notifier thread
 stores; the next ``read`` takes them (one cycle of transport delay, as on the real bus).
 A sample is *fresh* when its TPDO1 arrived since the previous read; a drive is *alive* while
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import logging
 import struct
+import threading
 import time
 
 import numpy as np
@@ -68,10 +71,15 @@ class CanopenBus(CiA402Host):
     field = "hardware.canopen"
     name = "canopen"
 
-    def __init__(self, hw: HardwareConfig, q0: np.ndarray | None = None, sim_kw: dict | None = None):
+    def __init__(self, hw: HardwareConfig, q0: np.ndarray | None = None, sim_kw: dict | None = None,
+                 plant_cfg=None):
+        """``plant_cfg`` (an ExowalkConfig): the simulated drives carry the MuJoCo leg of that
+        config; without it each simulated drive moves its own simple joint (unit tests)."""
         import canopen  # noqa: F401  (fail early with a clear message if absent)
 
         super().__init__(hw)
+        self.plant_cfg = plant_cfg
+        self.plant = None
         self.hw = hw
         self.cc = hw.canopen
         self.ids = list(self.cc.node_ids)
@@ -81,7 +89,8 @@ class CanopenBus(CiA402Host):
         self.network = None
         self.nodes = []
         n = N_JOINTS
-        self._seq = np.zeros(n, dtype=np.int64)
+        self._seq = np.zeros(n, dtype=np.int64)  # TPDO1s received, per drive
+        self._sample_lock = threading.Lock()
         self._seen = np.zeros(n, dtype=np.int64)
         self._hb = np.zeros(n)
         self._emcy = np.zeros(n, dtype=np.int64)
@@ -132,6 +141,8 @@ class CanopenBus(CiA402Host):
             d = self.hw.drive
             kw = dict(gear_ratio=d.gear_ratio, counts_per_rev=d.counts_per_rev, rated_torque=d.rated_torque,
                       efficiency=d.efficiency, velocity_unit=d.velocity_unit, q0=self.q0)
+            if self.plant_cfg is not None:
+                kw.update(plant=self._plant_joints(), zero_counts=list(d.zero_counts))
             kw.update(self.sim_kw)
             self.sim = SimDriveNetwork(self.cc.channel, self.ids, **kw).start()
         try:
@@ -149,6 +160,22 @@ class CanopenBus(CiA402Host):
         except BaseException:
             self.close()
             raise
+
+    def _plant_joints(self):
+        from exowalk.hardware.sim_drive import PlantJoints
+        from exowalk.sim.plant import MujocoPlant
+
+        cfg = self.plant_cfg
+        if abs(1.0 / cfg.control.rate_hz - self.period) > 1e-12:
+            raise ExowalkError("hardware.period", f"{self.period:g} s must equal 1/control.rate_hz = "
+                               f"{1.0 / cfg.control.rate_hz:g} s for drives that carry the MuJoCo leg")
+        self.plant = MujocoPlant(cfg)
+        zero = np.zeros(N_JOINTS)
+        self.plant.reset(self.q0)  # one throwaway step: MuJoCo's first mj_step is slow
+        self.plant.apply(zero)
+        self.plant.advance()
+        self.plant.reset(self.q0)
+        return PlantJoints(self.plant, self.hw.drive.polarity)
 
     def _setup(self, canopen) -> None:
         net = self.network
@@ -190,8 +217,9 @@ class CanopenBus(CiA402Host):
     def _on_tpdo1(self, cob, data, ts) -> None:
         j = self._index[cob & 0x7F]
         sw, pos, trq = _TPDO1.unpack_from(data)
-        self._sw[j], self._pos[j], self._trq[j] = sw, pos, trq
-        self._seq[j] += 1
+        with self._sample_lock:  # a read sees a sample and its count together
+            self._sw[j], self._pos[j], self._trq[j] = sw, pos, trq
+            self._seq[j] += 1
 
     def _on_tpdo2(self, cob, data, ts) -> None:
         j = self._index[cob & 0x7F]
@@ -218,11 +246,19 @@ class CanopenBus(CiA402Host):
         self._seen[:] = self._seq
 
     def read(self, out: JointState) -> JointState:
-        self.scaling.position(self._pos, out=out.q)
+        # fresh: a TPDO1 arrived since the last read; periods: how many did. Each answers one
+        # SYNC, so a late sample read fresh and a punctual one right behind it (two frames by
+        # the next read) lie two periods apart although no read was stale. Under the lock: a
+        # TPDO1 landing between the copy of the position and that of its count would
+        # otherwise pass an old position as fresh and the new one as stale.
+        with self._sample_lock:
+            self.scaling.position(self._pos, out=out.q)
+            self.scaling.torque(self._trq, out=out.tau)
+            np.subtract(self._seq, self._seen, out=out.periods)
+            self._seen[:] = self._seq
+        np.greater(out.periods, 0, out=out.fresh)
+        np.maximum(out.periods, 1, out=out.periods)
         self.scaling.velocity(self._vel, out=out.dq)
-        self.scaling.torque(self._trq, out=out.tau)
-        np.not_equal(self._seq, self._seen, out=out.fresh)
-        self._seen[:] = self._seq
         now = time.monotonic()
         np.less(now - self._hb, self.cc.heartbeat_timeout_ms * 1e-3, out=out.alive)
         sw = self._sw

@@ -33,6 +33,7 @@ import threading
 import time
 
 import can
+import numpy as np
 
 # Device-side state codes (own numbering, independent of exowalk.hardware.cia402)
 NOT_READY, SOD, RTSO, SO, OE, QSA, FRA, FAULT = range(8)
@@ -317,7 +318,9 @@ class SimDrive:
         if cw is not None:
             self._controlword(cw)
 
-    def on_sync(self, now: float) -> None:
+    def on_sync(self, now: float, step: bool = True) -> None:
+        """Apply the pending RPDOs; with ``step``, move the own joint one period and answer
+        (without, the caller steps the joints and calls :meth:`send_tpdos`)."""
         self.last_sync = now
         self.sync_count += 1
         if self.nmt != NMT_OPERATIONAL:
@@ -325,8 +328,9 @@ class SimDrive:
         for n, data in sorted(self._pending_rpdo.items()):
             self._apply_rpdo(n, data)
         self._pending_rpdo.clear()
-        self._step_motor()
-        self.send_tpdos()
+        if step:
+            self._step_motor()
+            self.send_tpdos()
 
     def send_tpdos(self) -> None:
         """The synchronous TPDOs of this SYNC (unless dropped), with an encoder glitch if injected."""
@@ -347,7 +351,21 @@ class SimDrive:
             self._emit(self.od[(0x1800 + n, 1)] & 0x7FF, b"".join(parts))
 
     def _step_motor(self) -> None:
-        h = self.od[(0x1006, 0)] * 1e-6 or 1e-3
+        """The drive's own joint model, ``J ddq = N eta T_m - b dq``, one period."""
+        h = self.period
+        tau = self.motor_torque()
+        # semi-implicit Euler, damping implicit
+        self.dq = (self.dq + h * tau / self.J) / (1.0 + h * self.b / self.J)
+        self.set_joint(self.q + h * self.dq, self.dq)
+
+    @property
+    def period(self) -> float:
+        return self.od[(0x1006, 0)] * 1e-6 or 1e-3
+
+    def motor_torque(self) -> float:
+        """The torque the motor puts through the gear this period, ``N eta T_m`` [N m] (drive
+        sense): the target torque in Operation enabled, the quick-stop brake, else zero."""
+        h = self.period
         rated = self.od[(0x6076, 0)] * 1e-3
         tmax = self.od[(0x6072, 0)]
         if self.state == OE and self.od[(0x6061, 0)] == 10:
@@ -363,10 +381,13 @@ class SimDrive:
                 self._update_statusword()
         else:
             self.tau_motor = 0.0
-        tau = self.tau_motor * self.N * self.eta
-        # semi-implicit Euler, damping implicit
-        self.dq = (self.dq + h * tau / self.J) / (1.0 + h * self.b / self.J)
-        self.q += h * self.dq
+        return self.tau_motor * self.N * self.eta
+
+    def set_joint(self, q: float, dq: float) -> None:
+        """The joint behind the drive is at ``q`` [rad], ``dq`` [rad/s] (drive sense): encoder
+        0x6064, velocity 0x606C and torque actual 0x6077 follow."""
+        self.q, self.dq = q, dq
+        rated = self.od[(0x6076, 0)] * 1e-3
         k = self.C * self.N / (2.0 * math.pi)
         self.od[(0x6064, 0)] = int(round(self.q * k)) + self.zero_counts
         self.od[(0x606C, 0)] = int(round(self.dq * k / self.vu))
@@ -384,18 +405,59 @@ class SimDrive:
             self._fault(0x8700)
 
 
-class SimDriveNetwork:
-    """Simulated drives on one python-can bus, one service thread."""
+class PlantJoints:
+    """The MuJoCo exoskeleton + wearer (``exowalk.sim.plant.MujocoPlant``) as the joints behind
+    simulated drives, one plant period per SYNC (or process-data exchange).
 
-    def __init__(self, channel: str, node_ids, interface: str = "virtual", **drive_kw):
+    ``drives[j]`` drives joint ``j`` (exowalk's joint order); ``polarity[j]`` (+-1) is the
+    drive's sense against the joint's, as ``hardware.drive.polarity``. Each :meth:`step` takes
+    every drive's motor torque, applies them together (the plant saturates them at its drive
+    limit, as the ``sim`` backend does), advances the plant one period and sets each drive's
+    joint to the plant's measured state."""
+
+    def __init__(self, plant, polarity=None):
+        self.plant = plant
+        self.polarity = np.ones(len(plant.q)) if polarity is None else np.asarray(polarity, dtype=float)
+        self._tau = np.zeros(len(plant.q))
+
+    def place(self, drives) -> None:
+        """Each drive's joint where the plant's is (after a reset of the plant)."""
+        q, dq, s = self.plant.q, self.plant.dq, self.polarity
+        for j, d in enumerate(drives):
+            d.set_joint(s[j] * q[j], s[j] * dq[j])
+
+    def step(self, drives) -> None:
+        s = self.polarity
+        for j, d in enumerate(drives):
+            self._tau[j] = s[j] * d.motor_torque() if d.nmt == NMT_OPERATIONAL else 0.0
+        self.plant.apply(self._tau)
+        self.plant.advance()
+        self.place(drives)
+
+
+class SimDriveNetwork:
+    """Simulated drives on one python-can bus, one service thread.
+
+    Without ``plant`` each drive moves its own simple joint; with ``plant`` (a
+    :class:`PlantJoints`, drives in ``node_ids`` order = joint order) the drives carry the MuJoCo
+    leg: at each SYNC every drive applies its RPDOs, the plant advances one period with all
+    their torques, and each drive sends its TPDOs with the plant's new state. ``q0``,
+    ``zero_counts`` may be one value or one per drive."""
+
+    def __init__(self, channel: str, node_ids, interface: str = "virtual", plant: PlantJoints | None = None,
+                 **drive_kw):
         self.bus = can.Bus(interface=interface, channel=channel, receive_own_messages=False)
         self.drives: dict[int, SimDrive] = {}
-        q0 = drive_kw.pop("q0", None)
+        self.plant = plant
+        per_drive = {k: drive_kw.pop(k) for k in ("q0", "zero_counts") if np.ndim(drive_kw.get(k)) == 1}
         for i, nid in enumerate(node_ids):
             kw = dict(drive_kw)
-            if q0 is not None:
-                kw["q0"] = float(q0[i])
+            for k, v in per_drive.items():
+                kw[k] = float(v[i]) if k == "q0" else int(round(v[i]))
             self.drives[nid] = SimDrive(nid, self._send, **kw)
+        self._order = list(self.drives.values())
+        if plant is not None:
+            plant.place(self._order)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -425,9 +487,18 @@ class SimDriveNetwork:
                     d.on_nmt(data[0])
             return
         if cob == 0x080:
-            for d in self.drives.values():
+            if self.plant is None:
+                for d in self._order:
+                    if not d.silent:
+                        d.on_sync(now)
+                return
+            for d in self._order:  # the RPDOs of this SYNC, then one plant period for all joints
                 if not d.silent:
-                    d.on_sync(now)
+                    d.on_sync(now, step=False)
+            self.plant.step(self._order)
+            for d in self._order:
+                if not d.silent and d.nmt == NMT_OPERATIONAL:
+                    d.send_tpdos()
             return
         if cob & 0x780 == 0x600:
             d = self.drives.get(cob & 0x7F)

@@ -25,12 +25,15 @@ cycle is already the safe state's. The first trip's reason, joint, value and lim
 ``events``. ``fired`` is a bit mask (``1 << Trip``) of the checks that fired this cycle.
 
 Freshness. Every sample carries ``fresh[j]``: the drive's process data arrived this cycle. A
-stale sample is the last fresh one, held by the bus. Let ``n_j`` be the number of cycles since
-joint ``j``'s last fresh sample ``q_j^f`` (1 when the previous cycle was fresh). The jump check
-compares a fresh sample with ``q_j^f`` against ``n_j`` cycles' worth of motion, so one late or
-dropped frame never trips; held samples are neither jumps nor a stuck encoder. More than
+stale sample is the last fresh one, held by the bus. Let ``n_j`` be the time since joint
+``j``'s last fresh sample ``q_j^f`` in periods: the cycles since it (1 when the previous cycle
+was fresh), or more where the bus knows better (``meas.periods``: on CANopen the number of TPDOs
+that came since the last read, two for a late sample followed by a punctual one). The jump check compares a fresh sample with
+``q_j^f`` against ``n_j`` periods' worth of motion, so one late or dropped frame never trips;
+held samples are neither jumps nor a stuck encoder. More than
 ``max_stale_cycles`` stale cycles in a row trip STALE_FEEDBACK, in the cycle of the
-``max_stale_cycles + 1``-th. Its default follows the period (:func:`stale_limit`).
+``max_stale_cycles + 1``-th. Its default follows the period (:func:`stale_limit`): 19 at
+1 ms, 4 at 4 ms.
 
 Checks, in order (the first one that fires names the trip):
 
@@ -44,7 +47,7 @@ DRIVE_FAULT        a drive reports a fault, or left Operation enabled while arme
 DRIVE_LOST         a drive is not heard from (heartbeat)                             OFF
 STALE_FEEDBACK     more than ``max_stale_cycles`` stale samples in a row             OFF
 SENSOR_NAN         q or dq is NaN or infinite                                        OFF
-ENCODER_JUMP       fresh sample: ``|q - q^f| > n jump_limit``                         OFF
+ENCODER_JUMP       fresh sample: ``|q - q^f| > n jump_limit``                        OFF
 ENCODER_STUCK      q identical over ``stuck_cycles`` fresh samples while ``|dq_ref| > stuck_speed``  OFF
 POSITION_LIMIT     q outside ``[q_min, q_max]``                                      DAMPING
 VELOCITY_LIMIT     ``|dq| > velocity_limit``                                         DAMPING
@@ -105,20 +108,21 @@ UNTRUSTED = frozenset(
      Trip.ENCODER_STUCK}
 )
 
-STALE_BLIND_TIME = 0.010  # [s] the longest the controller runs on held samples by default
-
-
 def stale_limit(cfg: HardwareConfig) -> int:
-    """``hardware.safety.max_stale_cycles``, or by default the most whole periods in
-    ``STALE_BLIND_TIME`` (10 ms), at least 2: 10 at 1 ms, 5 at 2 ms, 2 at 4 ms.
+    """``hardware.safety.max_stale_cycles``, or by default the most whole periods a joint needs,
+    at its velocity limit, to cross the soft-limit zone, at least 2::
 
-    The rule: blind for 10 ms at its velocity limit (4.5 rad/s) a knee moves at most 0.045 rad,
-    about the tracking a 1 kHz controller loses in one step of a late frame's worth; at least 2 so
-    that one late frame and its successor's jitter never trip."""
+        max_stale_cycles = max(2, floor(soft_zone / (max_j velocity_limit_j * period)))
+
+    With the defaults (5 deg, 4.5 rad/s, 19.4 ms): 19 at 1 ms, 9 at 2 ms, 4 at 4 ms. The rule: on
+    held samples the controller is blind, and blind the joint must not be able to pass from
+    outside the soft zone to beyond the hard limit."""
     n = cfg.safety.max_stale_cycles
     if n is not None:
         return int(n)
-    return max(2, int(math.floor(STALE_BLIND_TIME / cfg.period + 1e-9)))
+    s = cfg.safety
+    blind = s.soft_zone / max(s.velocity_limit)
+    return max(2, int(math.floor(blind / cfg.period + 1e-9)))
 
 
 @dataclass(frozen=True)
@@ -217,7 +221,7 @@ def _first(mask, value):
 
 
 @njit(cache=True)
-def check_kernel(q, dq, fresh, fault, alive, enabled, error_code, ref_q, ref_dq, tau_cmd,
+def check_kernel(q, dq, fresh, periods, fault, alive, enabled, error_code, ref_q, ref_dq, tau_cmd,
                  gap, consecutive_overruns, flags, joint_limits, limits, counters, q_fresh, who, what):
     """All checks of one cycle, in the module docstring's order. Returns ``(fired, finite)``;
     the first trip goes into ``who``/``what``; ``counters`` and ``q_fresh`` are updated."""
@@ -271,9 +275,9 @@ def check_kernel(q, dq, fresh, fault, alive, enabled, error_code, ref_q, ref_dq,
     else:
         jj, jst, d_jump, allowed_jump = -1, -1, 0.0, 0.0
         for j in range(n):
-            if fresh[j]:  # against the last fresh sample, stale[j] + 1 cycles ago
+            if fresh[j]:  # against the last fresh sample: stale[j] + 1 cycles or the bus's periods ago
                 d = abs(q[j] - q_fresh[j])
-                allowed = jump * (stale[j] + 1)
+                allowed = jump * max(stale[j] + 1, periods[j])
                 if jj < 0 and d > allowed:  # NaN before the first sample compares False
                     jj, d_jump, allowed_jump = j, d, allowed
                 if d == 0.0 and abs(ref_dq[j]) > stuck_speed:
@@ -440,7 +444,7 @@ class Supervisor:
         return self._tau
 
     def _checks(self, gap: float, meas: JointState, ref: Reference, tau_cmd: np.ndarray) -> tuple[int, bool]:
-        return check_kernel(meas.q, meas.dq, meas.fresh, meas.fault, meas.alive, meas.enabled,
+        return check_kernel(meas.q, meas.dq, meas.fresh, meas.periods, meas.fault, meas.alive, meas.enabled,
                             meas.error_code, ref.q, ref.dq, tau_cmd, gap, self._consecutive_overruns,
                             self.flags, self.joint_limits, self.limits, self.counters, self.q_fresh,
                             self.who, self.what)
