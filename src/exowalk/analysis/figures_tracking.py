@@ -55,7 +55,7 @@ def tracking_figure(df: pd.DataFrame, joints: tuple[str, str], path: Path, title
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.9, wspace=0.2, hspace=0.1)  # fixed: tight_layout was 40% of the figure
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -78,7 +78,7 @@ def torque_figure(df: pd.DataFrame, path: Path, title: str, limits: dict | None 
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.07, top=0.92, hspace=0.3)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
