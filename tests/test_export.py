@@ -118,3 +118,22 @@ def test_bad_folder_and_format_are_one_line_exit_2(tmp_path, capsys):
     assert err.count("\n") == 1 and "holds no log.csv" in err
     assert cli("export", str(tmp_path), "--format", "bag", "--out", str(tmp_path / "x")) == 2
     assert "--format" in capsys.readouterr().err
+
+
+def test_run_log_is_stamped_with_its_wall_time(sim_dir, tmp_path):
+    """An `exowalk run` folder: the stamps are the log's UNIX wall_time, not its t."""
+    log = pd.read_csv(sim_dir / "log.csv")
+    run = tmp_path / "run"
+    run.mkdir()
+    keep = ["t"] + [f"{p}_{j}" for p in ("q", "dq", "qd", "dqd", "tau_cmd", "tau") for j in JOINTS]
+    df = log[keep].copy()
+    df.insert(0, "wall_time", 1.8e9 + df["t"] + 0.25)
+    df.insert(0, "phase", "gait")
+    df.to_csv(run / "log.csv", index=False)
+    out = tmp_path / "run.mcap"
+    assert cli("export", str(run), "--out", str(out)) == 0
+    states = [(m[2].log_time, m[3]) for m in read_mcap(out, topics=["/joint_states"])]
+    assert len(states) == len(df)
+    ns, msg = states[7]
+    assert ns == round(df.wall_time[7] * 1e9) and msg.header.stamp.sec == int(df.wall_time[7])
+    assert np.array_equal(np.asarray(msg.position), df[[f"q_{j}" for j in JOINTS]].to_numpy()[7])
