@@ -18,10 +18,13 @@ from exowalk.model.upper_body import hat_com_height_ref, hat_fraction, hat_inert
 from exowalk.model.urdf import mass_matrix
 from exowalk.planning import plan_gait
 
+# the paper's plan as its parameters say (no drive retiming; planning/drive_limits.py)
+LITERAL = config_from_dict({"gait": {"enforce_drive_limits": False}})
+
 
 @pytest.fixture(scope="module")
 def cfg():
-    return ExowalkConfig()
+    return LITERAL  # the paper's plan, as in docs/interpretation.md
 
 
 @pytest.fixture(scope="module")

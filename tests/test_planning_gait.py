@@ -14,16 +14,19 @@ from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS
 from exowalk.planning import plan_gait, write_plan
 
+# the paper's plan as its parameters say (no drive retiming; planning/drive_limits.py)
+LITERAL = config_from_dict({"gait": {"enforce_drive_limits": False}})
+
 
 @pytest.fixture(scope="module")
 def plan():
-    return plan_gait(ExowalkConfig())
+    return plan_gait(LITERAL)
 
 
 @pytest.fixture(scope="module")
 def direct():
     """Every sample evaluated from the pieces (no repetition of the first cycle)."""
-    return plan_gait(ExowalkConfig(), tile=False)
+    return plan_gait(LITERAL, tile=False)
 
 
 def _near_events(plan, t, ticks=2):
@@ -46,7 +49,7 @@ def test_starts_at_rest_standing(plan):
 
 
 def test_period_and_start(plan):
-    cfg = ExowalkConfig()
+    cfg = LITERAL
     k = cfg.gait.stretch
     assert plan.period == pytest.approx(k * 2 * cfg.gait.step.T_S)
     assert plan.periodic_start == pytest.approx(
@@ -101,8 +104,8 @@ def test_rates_consistent_with_angles(plan):
 
 
 def test_time_stretch_scales_derivatives():
-    c1 = config_from_dict({"gait": {"stretch": 1.0, "duration": 12.0}})
-    c3 = config_from_dict({"gait": {"stretch": 3.0, "duration": 36.0, "dt": 0.003}})
+    c1 = config_from_dict({"gait": {"stretch": 1.0, "duration": 12.0, "enforce_drive_limits": False}})
+    c3 = config_from_dict({"gait": {"stretch": 3.0, "duration": 36.0, "dt": 0.003, "enforce_drive_limits": False}})
     p1, p3 = plan_gait(c1), plan_gait(c3)
     t1, t3 = p1.trajectory, p3.trajectory
     assert t3.period == pytest.approx(3 * t1.period) and t3.n_samples == t1.n_samples
@@ -203,7 +206,7 @@ def test_cli_plan_and_bad_config(tmp_path):
 
 
 def test_left_first_is_the_mirror_image(plan):
-    m = plan_gait(config_from_dict({"gait": {"first_swing": "left"}}))
+    m = plan_gait(config_from_dict({"gait": {"first_swing": "left", "enforce_drive_limits": False}}))
     a, b = plan.trajectory, m.trajectory
     swap = [JOINTS.index(j) for j in ("rhp", "rkp", "lhp", "lkp", "lhr", "rhr")]
     assert np.allclose(b.q, a.q[:, swap], atol=1e-12)

@@ -6,16 +6,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from exowalk.config import ExowalkConfig
+from exowalk.config import ExowalkConfig, config_from_dict
 from exowalk.planning import lipm, plan_gait
 from exowalk.planning.dcm import integrate_dcm
+
+# the paper's plan as its parameters say (no drive retiming; planning/drive_limits.py)
+LITERAL = config_from_dict({"gait": {"enforce_drive_limits": False}})
 
 W = lipm.omega(9.8, 0.73)
 
 
 @pytest.fixture(scope="module")
 def plan():
-    return plan_gait(ExowalkConfig())
+    return plan_gait(LITERAL)
 
 
 def test_eigen_decomposition_eqs_2_4():
@@ -99,7 +102,7 @@ def test_com_follows_stride(plan):
     n, i0 = int(round(T / dt)), int(round(s0 / dt))
     com = plan.xy("com")
     adv = com[i0 + n:] - com[i0:-n]
-    cfg = ExowalkConfig()
+    cfg = LITERAL
     assert np.allclose(adv[:, 0], cfg.gait.step.L_S, atol=1e-9)
     assert np.allclose(adv[:, 1], 0.0, atol=1e-9)
     assert plan.meta["walking_speed_mps"] == pytest.approx(0.66 / 5.2)

@@ -27,7 +27,7 @@ def test_random_gaits_plan_or_refuse(T_S, L_S, h_f, T_t, stretch, h, dT):
         "h": h, "dT": dT, "T_t": T_t, "stretch": stretch, "dt": 0.002 * stretch,
         "duration": stretch * (1.0 + 0.65 + 12 * T_S),
         "step": {"T_S": T_S, "L_S": L_S, "h_f": h_f},
-        "initial_step": {"L_S": L_S / 2},
+        "initial_step": {"L_S": L_S / 2}, "enforce_drive_limits": False,
     }})
     try:
         p = plan_gait(cfg)

@@ -7,13 +7,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from exowalk.config import ExowalkConfig
+from exowalk.config import ExowalkConfig, config_from_dict
 from exowalk.planning import plan_gait, smoothing
+
+# the paper's plan as its parameters say (no drive retiming; planning/drive_limits.py)
+LITERAL = config_from_dict({"gait": {"enforce_drive_limits": False}})
 
 
 @pytest.fixture(scope="module")
 def plan():
-    return plan_gait(ExowalkConfig())
+    return plan_gait(LITERAL)
 
 
 def test_pt_matrix_is_the_papers():
@@ -72,7 +75,7 @@ def test_end_of_step_targets_independent_recursion(plan):
     """A separate, short implementation of the standard end-of-step recursion and of eq. 8
     reproduces the planner's reference DCM outside the smoothing windows."""
     fs, w = plan.footsteps, plan.omega
-    cfg = ExowalkConfig()
+    cfg = LITERAL
     T0, T = cfg.gait.initial_step.T_S, cfg.gait.step.T_S
     a = cfg.body.hip_spacing / 2
     n = 40

@@ -323,6 +323,8 @@ class MujocoView:
             self.r = mujoco.Renderer(self.m, height, width)
         finally:
             glc.GLContext = old
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+            self.r.scene.flags[flag] = 0  # 5x faster on a software renderer (llvmpipe)
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.cam.azimuth, self.cam.elevation, self.cam.distance = azim, -elev, 2.6

@@ -58,14 +58,18 @@ def plan(
         f"{j} [{r['min_deg']:.1f}, {r['max_deg']:.1f}]" for j, r in m["joint_ranges"].items()
     )
     typer.echo(f"joint ranges (deg): {rng}")
-    from exowalk.model.drive import drive_params
-
-    vlim = drive_params(cfg.plant.drive).speed_limit
-    for j, r in m["joint_ranges"].items():
-        if r["max_speed_rad_s"] > vlim:
-            typer.echo(f"warning: {j} reaches {r['max_speed_rad_s']:.2f} rad/s at t = {r['t_max_speed_s']:.2f} s, "
-                       f"above the drive's {vlim:.2f} rad/s ({cfg.plant.drive.max_motor_speed_rpm:g} r/min / "
-                       f"{cfg.plant.drive.ratio:g}); a larger gait.stretch slows the gait", err=True)
+    lim = m["drive_limits"]
+    for note in lim["retimed"]:
+        typer.echo(note["text"], err=True)
+    for v in lim["speed_violations"]:
+        typer.echo(f"warning: {v} (gait.enforce_drive_limits = false keeps the literal plan)", err=True)
+    for v in lim["torque_violations"]:
+        typer.echo(f"warning: multibody inverse dynamics on the ground: {v}", err=True)
+    if m.get("multibody_zmp") is not None:
+        z = m["multibody_zmp"]
+        typer.echo(f"multibody ZMP {'corrected' if z['corrected'] else 'not corrected'}: smallest margin "
+                   f"{m['multibody_zmp_margin_mm']:.1f} mm at t = {z['margin_t_s']:.2f} s (single support "
+                   f"{z['margin_single_support_mm']:.1f} mm; uncorrected {z['margin_uncorrected_mm']:.1f} mm)")
     if zmp_check:
         import json
 

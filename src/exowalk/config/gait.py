@@ -71,3 +71,16 @@ class GaitConfig(StrictModel):
     pelvis_smoothing: PositiveFloat = Field(
         0.005, description="eps of the smooth minimum that sets the automatic pelvis height [m]"
     )
+    enforce_drive_limits: bool = Field(
+        True,
+        description="retime what the drive cannot follow (peak joint speed above "
+        "plant.drive's speed: stretch the initial step, or gait.stretch if the repeated cycle is "
+        "too fast), reported on stderr and in plan.json; false keeps the literal plan "
+        "(see planning/drive_limits.py)",
+    )
+    multibody_zmp_correction: bool | None = Field(
+        None,
+        description="correct the pelvis so that the full model's ZMP follows the planned ZMP "
+        "(beyond the paper, planning/mbzmp.py); default: on for plant.condition = 'ground', "
+        "off for 'suspended'",
+    )

@@ -178,6 +178,15 @@ class HardwareConfig(StrictModel):
     max_consecutive_overruns: PositiveInt = Field(5, description="this many overruns in a row trip the supervisor")
     start_ramp: float = Field(2.0, ge=0.0, description="ramp from the current pose onto the gait [s]")
     stop_fade: float = Field(0.5, ge=0.0, description="torque fade on stop [s]")
+    hold_time: float = Field(
+        5.0, ge=0.0, le=3600.0,
+        description="after a normal stop, hold the standing pose this long before the torque fades [s] "
+        "(a second stop request fades at once)",
+    )
+    start_speed: float = Field(
+        0.5, gt=0.0, le=1.0,
+        description="the start's move to the plan's first pose peaks at this share of each joint's velocity limit",
+    )
     realtime: bool = Field(True, description="try CPU affinity, SCHED_FIFO and mlockall")
     cpu: int | None = Field(None, ge=0, le=4095, description="CPU to pin the loop to (default: the last allowed one)")
     priority: int = Field(80, ge=1, le=99, description="SCHED_FIFO priority")

@@ -68,6 +68,7 @@ class GaitPlan:
     footsteps: Footsteps = field(repr=False)
     reference: DCMReference = field(repr=False)
     shapes: dict[int, SwingShape] = field(repr=False)
+    correction: object = field(default=None, repr=False)  # planning.mbzmp.Correction or None
 
     @property
     def t(self) -> np.ndarray:
@@ -127,10 +128,19 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     Raises
     ------
     ExowalkError
-        For a gait the legs cannot reach or a duration shorter than the start and one cycle.
+        For a gait the legs cannot reach or a duration shorter than the start and one cycle,
+        or a plan the drive cannot execute even retimed (naming the joint, the time, the limit).
 
     Notes
     -----
+    The drive (``plant.drive``) checks every plan: peak joint speeds, and on the ground the
+    multibody inverse-dynamics torques; ``gait.enforce_drive_limits`` retimes what is too fast
+    (:mod:`~exowalk.planning.drive_limits`). ``gait.multibody_zmp_correction`` (default: on for
+    ``plant.condition = "ground"``) shifts the pelvis so that the full model's ZMP follows the
+    planned one (:mod:`~exowalk.planning.mbzmp`). ``meta`` gains ``drive_limits`` and
+    ``multibody_zmp_margin_mm`` (None for a user's own model); :func:`plan_literal` plans
+    without the drive check.
+
     With ``tile`` (the default) the samples up to the middle of the first repeated cycle are
     computed, its second step is the mirror image of the first (left <-> right, y -> -y,
     x + half a stride), and the cycle is then repeated sample by sample (forward positions
@@ -138,6 +148,18 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     needs the period and its start to be whole numbers of ``dt`` and falls back to evaluating
     every sample otherwise. ``tile=False`` evaluates every sample (the tests compare the two).
     The arrays of ``signals`` are read-only; some columns share one array (``ALIASES``).
+    """
+    from exowalk.planning.drive_limits import plan_within_limits
+
+    return plan_within_limits(cfg, tile)
+
+
+def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool = False) -> GaitPlan:
+    """Plan the walk of ``cfg`` as its parameters say (no drive check, no retiming).
+
+    ``wm``: the free-floating :class:`~exowalk.model.multibody.WalkingModel`; given, the
+    multibody ZMP is computed on a coarse grid and, with ``correct``, the pelvis corrected
+    (:mod:`~exowalk.planning.mbzmp`); the result is ``plan.correction``.
     """
     g = cfg.gait
     k = float(g.stretch)
@@ -166,6 +188,21 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
         0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0])),
         1: swing_shape(g.step, g.step.T_S - g.T_t),
     }
+    correction = None
+    if wm is not None:
+        from exowalk.planning import mbzmp
+
+        def motion(tt, off):
+            mo: dict = {}
+            sg, qq, dqq, ddqq = _evaluate(cfg, fs, ref, shapes, tt, w, b, k, off, mo)
+            mo.update(q=qq, dq=dqq, ddq=ddqq, support=sg["support"],
+                      zmp=np.column_stack([sg["zmp_x"], sg["zmp_y"]]))
+            return mo
+
+        correction = mbzmp.correct(wm, motion, fs, k, periodic_start, period,
+                                   (cfg.body.foot_length, cfg.body.foot_width),
+                                   mbzmp.MAX_ITER if correct else 0, ramp=k * g.weight_shift)
+    offset = correction.offset if (correction is not None and correct) else None
     nP, nS = period / g.dt, periodic_start / g.dt
     whole = abs(nP - round(nP)) < 1e-9 * nP and abs(nS - round(nS)) < 1e-9 * max(nS, 1.0)
     i_end = int(round(nS)) + int(round(nP)) if (tile and whole) else n
@@ -174,10 +211,10 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     if i_end < n and nc % 2 == 0:
         # the second step of the cycle is the mirror image of the first (left <-> right,
         # y -> -y, x -> x + stride / 2): evaluate half the cycle and mirror it
-        sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end - nc // 2], w, b, k)
+        sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end - nc // 2], w, b, k, offset)
         sig, q, dq, ddq = _mirror_half(sig, (q, dq, ddq), t[:i_end], s0, nc // 2, 0.5 * stride)
     else:
-        sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k)
+        sig, q, dq, ddq = _evaluate(cfg, fs, ref, shapes, t[:i_end], w, b, k, offset)
     speed = np.abs(dq)
     q_range = (q.min(axis=0), q.max(axis=0), float(sig["pelvis_z"].min()), float(sig["pelvis_z"].max()),
                speed.max(axis=0), t[:len(dq)][speed.argmax(axis=0)])
@@ -187,13 +224,14 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     for arr in sig.values():
         arr.setflags(write=False)
     meta = _meta(cfg, fs, w, b, k, q_range, period, periodic_start, float(t[-1]))
-    return GaitPlan(traj, sig, meta, fs, ref, shapes)
+    return GaitPlan(traj, sig, meta, fs, ref, shapes, correction)
 
 
-# plan.csv columns that equal another one (the pelvis and hips follow the COM horizontally,
-# the hips share the pelvis height, the resulting DCM is the smoothed reference): one array
+# plan.csv columns that equal another one (the hips are beside the pelvis, share its height,
+# the resulting DCM is the smoothed reference): one array. The pelvis follows the COM of eq. 6
+# horizontally, plus the multibody ZMP correction's offset where that is on.
 ALIASES: dict[str, str] = {
-    "pelvis_x": "com_x", "pelvis_y": "com_y", "lhip_x": "com_x", "rhip_x": "com_x",
+    "lhip_x": "pelvis_x", "rhip_x": "pelvis_x",
     "lhip_z": "pelvis_z", "rhip_z": "pelvis_z", "dcm_path_x": "dcm_x", "dcm_path_y": "dcm_y",
 }
 
@@ -269,8 +307,12 @@ def _tile(sig: dict, joint: tuple, t: np.ndarray, s0: int, nc: int, stride: floa
 
 
 def _evaluate(cfg: ExowalkConfig, fs: Footsteps, ref: DCMReference, shapes: dict,
-              t: np.ndarray, w: float, b: float, k: float):
-    """plan.csv signals and joint angles / rates (stretched time) at the times ``t``."""
+              t: np.ndarray, w: float, b: float, k: float, offset=None, motion: dict | None = None):
+    """plan.csv signals and joint angles / rates (stretched time) at the times ``t``.
+
+    ``offset``: a :class:`~exowalk.planning.mbzmp.PelvisOffset` added to the pelvis's x, y
+    (the COM of eq. 6 stays as planned). ``motion``: filled with the pelvis position, velocity
+    and acceleration in stretched time (``pelvis``, ``pelvis_vel``, ``pelvis_acc``)."""
     g, body = cfg.gait, cfg.body
     n = len(t)
     tau = t / k
@@ -283,7 +325,10 @@ def _evaluate(cfg: ExowalkConfig, fs: Footsteps, ref: DCMReference, shapes: dict
     l1, l2 = body.thigh_length, body.shank_length
     a = fs.half_spacing
     x, xd, xdd = ev["x"], ev["xd"], ev["xdd"]
-    # pelvis: x, y of the COM; height from the legs (planning/pelvis.py) or fixed
+    if offset is not None:  # the multibody ZMP correction (planning/mbzmp.py), gait time
+        o, od, odd = offset(t)
+        x, xd, xdd = x + o, xd + k * od, xdd + (k * k) * odd
+    # pelvis: x, y of the COM (+ offset); height from the legs (planning/pelvis.py) or fixed
     if g.pelvis_height is None:
         ankles = {key: (ank[key], ank[key + "d"], ank[key + "dd"]) for key in ("l", "r")}
         zj = pelvis_height((x, xd, xdd), ankles, a, body.ankle_height,
@@ -321,11 +366,16 @@ def _evaluate(cfg: ExowalkConfig, fs: Footsteps, ref: DCMReference, shapes: dict
         raise ExowalkError("gait", "the plan produced non-finite joint angles")
 
     support = _support(fs, ank, tau)
+    if motion is not None:
+        P = np.column_stack([x, z_p])
+        motion["pelvis"] = P
+        motion["pelvis_vel"] = np.column_stack([xd, zj[1]]) / k
+        motion["pelvis_acc"] = np.column_stack([xdd, zj[2]]) / (k * k)
     raw = raw_reference(fs, w, tau)
     pre = np.isnan(raw[:, 0])
     raw[pre] = zeta[pre]  # the weight shift has no unsmoothed counterpart
     sig: dict[str, np.ndarray] = {"t": t}
-    for name, arr in (("com", x), ("dcm", zeta), ("dcm_ref", zeta_d), ("zmp", zmp)):
+    for name, arr in (("com", ev["x"]), ("dcm", zeta), ("dcm_ref", zeta_d), ("zmp", zmp)):
         sig[name + "_x"], sig[name + "_y"] = arr[:, 0], arr[:, 1]
     for name, arr in (("pelvis", pelvis), ("lhip", hips["l"]), ("rhip", hips["r"]),
                       ("lankle", ank["l"]), ("rankle", ank["r"])):

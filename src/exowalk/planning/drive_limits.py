@@ -1,0 +1,420 @@
+"""A plan the drives can execute: the drive check and the retiming (``gait.enforce_drive_limits``).
+
+The drive (:mod:`exowalk.model.drive`, ``plant.drive``) bounds each joint's
+
+- **speed**: ``qdot_max = 2 pi n_max / (60 N)`` (5000 r/min through 160:1: 3.27 rad/s), checked
+  on every sample of the trajectory;
+- **torque** (``plant.condition = "ground"`` only): ``tau_max`` (8 A x 0.0603 N m/A x 160 x 0.8 =
+  61.7 N m), checked against the torque the drive must give for the planned motion of the free
+  walking model (:func:`~exowalk.model.multibody.walking_model`), by Pinocchio's RNEA with the
+  ground wrench on the stance foot (:func:`stance_torques`) plus the drive's own viscous and
+  Coulomb friction, on the coarse grid of the multibody ZMP check (about 10 ms).
+
+**Retiming** (``gait.enforce_drive_limits = true``, the default), smallest change first:
+
+1. If the repeated cycle is too fast, ``gait.stretch`` grows to ``k peak / qdot_max`` (speeds
+   scale exactly as ``1/k``), rounded up so the period stays a whole number of ``dt``;
+2. if the start is too fast, the part it happens in is slowed: the initial step
+   (``initial_step.T_S``, ``t_X``, ``t_Z`` by one factor: the same swing, in more time) or the
+   weight shift, by the smallest whole number of ``dt`` (stretched) that brings its peak within
+   the limit (bisection on the planned peak); the repeated cycle and its period are untouched.
+3. With the multibody ZMP correction on, the corrected plan is checked again and the step that
+   is still too fast grown by the ratio of its peak to the limit (at most three rounds).
+
+Each change is one line of ``meta["drive_limits"]["retimed"]`` (``exowalk plan`` prints them on
+stderr). A plan whose speed or torque stays above the drive's after this (or whose start would
+have to last more than ``MAX_START_FACTOR`` times as long) raises :class:`ExowalkError` naming the
+joint, the time and the limit. ``false`` plans the literal parameters; the check still runs and
+its violations are recorded (``feasible: false``).
+
+Double support (the torque check): the ground wrench (from the root row of the RNEA) is split
+between the feet in the ratio of the ZMP's position along the segment between the two foot
+centres (linear weight transfer, clipped to [0, 1]); each foot's force acts at its centre
+shifted by the same vector, so that the shares' centre of pressure is the ZMP, and the
+vertical moment is split in the same ratio. The feet are rigid on the shanks (the check's
+model has no ankle joint), no crutch or body-weight support carries anything (conservative).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from exowalk.config import ExowalkConfig
+from exowalk.errors import ExowalkError
+from exowalk.joints import JOINTS
+
+MAX_START_FACTOR = 4.0  # the start's part may last at most this many times its planned length
+ROUNDS = 3
+
+
+def condition(cfg: ExowalkConfig) -> str:
+    return str(getattr(cfg.plant, "condition", "suspended"))
+
+
+def correction_wanted(cfg: ExowalkConfig) -> bool:
+    v = cfg.gait.multibody_zmp_correction
+    want = (condition(cfg) == "ground") if v is None else bool(v)
+    if want and cfg.plant.user_model is not None:
+        if v:
+            raise ExowalkError("gait.multibody_zmp_correction",
+                               "needs the built-in exoskeleton + wearer model, not plant.user_model")
+        return False
+    return want
+
+
+@lru_cache(maxsize=8)
+def _walking_model(key: str):
+    from exowalk.config import config_from_dict
+    from exowalk.model.multibody import walking_model
+
+    return walking_model(config_from_dict(json.loads(key)))
+
+
+def walking_model_for(cfg: ExowalkConfig):
+    """The free-floating model of ``cfg`` (cached per body + plant), None for a user's model."""
+    if cfg.plant.user_model is not None:
+        return None
+    return _walking_model(json.dumps({"body": cfg.body.model_dump(mode="json"),
+                                      "plant": cfg.plant.model_dump(mode="json")}, sort_keys=True))
+
+
+# ---------------------------------------------------------------- the torque check
+
+def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_share: float = 0.0) -> np.ndarray:
+    """Joint torques (n, 6) of the motion ``m`` (``pelvis``, ``pelvis_vel``, ``pelvis_acc``, ``q``,
+    ``dq``, ``ddq``, ``support``) with the ground wrench on the stance foot / feet.
+
+    ``feet`` (n, 2, 2): centres of the left and right foot at each sample. ``support_share``:
+    an upward force of this share of the total weight on the pelvis (the crutches'
+    ``plant.ground.crutch.weight_support``). The ground wrench is what the root row of the RNEA
+    still needs, carried to the feet (module docstring for double support), so that the root
+    row of the returned torques vanishes."""
+    import pinocchio as pin
+
+    model = wm.model
+    data = model.createData()
+    fl = model.frames[wm.frames["l_ankle"]].parentJoint  # the body that carries the sole
+    fr = model.frames[wm.frames["r_ankle"]].parentJoint
+    n = len(m["q"])
+    out = np.empty((n, len(JOINTS)))
+    fext = pin.StdVec_Force()
+    for _ in range(model.njoints):
+        fext.append(pin.Force.Zero())
+    lift = pin.Force(np.array([0.0, 0.0, support_share * wm.mass * float(-model.gravity.linear[2])]), np.zeros(3))
+    fext[1] = lift  # the root stays upright: its frame is parallel to the world's
+    v = np.zeros(model.nv)
+    a = np.zeros(model.nv)
+    for i in range(n):
+        q = wm.config(m["pelvis"][i], m["q"][i])
+        v[0:3], a[0:3] = m["pelvis_vel"][i], m["pelvis_acc"][i]
+        v[3:6] = a[3:6] = 0.0
+        v[wm.v_index], a[wm.v_index] = m["dq"][i], m["ddq"][i]
+        fext[fl] = fext[fr] = pin.Force.Zero()
+        tau0 = pin.rnea(model, data, q, v, a, fext)
+        pin.forwardKinematics(model, data, q)  # rnea works in local frames; oMi for the wrenches
+        W = data.oMi[1].act(pin.Force(tau0[0:3], tau0[3:6]))  # the ground wrench, world, about 0
+        F, N = W.linear, W.angular
+        s = int(m["support"][i])
+        if s != 0:
+            wrench = {fl: W, fr: None} if s > 0 else {fl: None, fr: W}
+        else:
+            p = np.array([-N[1] / F[2], N[0] / F[2]])  # ZMP of the wrench (ground z = 0)
+            tz = N[2] - (p[0] * F[1] - p[1] * F[0])
+            cl, cr = feet[i, 0], feet[i, 1]
+            d = cl - cr
+            sl = float(np.clip((p - cr) @ d / (d @ d), 0.0, 1.0))
+            r = p - (sl * cl + (1.0 - sl) * cr)
+            wrench = {}
+            for j, sh, c in ((fl, sl, cl), (fr, 1.0 - sl, cr)):
+                pt = np.array([c[0] + r[0], c[1] + r[1], 0.0])
+                f = sh * F
+                wrench[j] = pin.Force(f, np.cross(pt, f) + np.array([0.0, 0.0, sh * tz]))
+        for j in (fl, fr):
+            fext[j] = data.oMi[j].actInv(wrench[j]) if wrench.get(j) is not None else pin.Force.Zero()
+        tau = pin.rnea(model, data, q, v, a, fext)
+        out[i] = tau[wm.v_index]
+    return out
+
+
+def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
+    """Peak drive torque per joint (RNEA + friction) on the plan's coarse grid."""
+    from exowalk.model.drive import drive_params
+
+    corr = plan.correction
+    fs = plan.footsteps
+    tau_g = corr.t / plan.meta["stretch"]
+    i = np.clip(np.searchsorted(fs.t_end, tau_g, side="right"), 0, fs.n - 1)
+    feet = _feet(fs, i, tau_g, corr.support)
+    share = float(getattr(getattr(getattr(cfg.plant, "ground", None), "crutch", None), "weight_support", 0.0))
+    tau = stance_torques(wm, corr.motion, corr.zmp_mb, feet, share)
+    d = drive_params(cfg.plant.drive)
+    dq = corr.motion["dq"]
+    tau = tau + d.viscous * dq + d.coulomb * np.sign(dq)
+    k = np.abs(tau).argmax(axis=0)
+    return {j: {"peak_nm": float(abs(tau[k[c], c])), "t_s": float(corr.t[k[c]]),
+                "limit_nm": float(d.torque_limit[c])} for c, j in enumerate(JOINTS)}
+
+
+def _feet(fs, i, tau, support) -> np.ndarray:
+    """Left and right foot centres (n, 2, 2) at gait times ``tau`` (step ``i``)."""
+    a = fs.half_spacing
+    n = len(tau)
+    out = np.empty((n, 2, 2))
+    out[:, 0] = (0.0, a)
+    out[:, 1] = (0.0, -a)
+    for k in range(n):
+        if tau[k] < fs.t_shift:
+            continue
+        j = int(i[k])
+        if support[k] == 0 and tau[k] < fs.t_start[j] + 0.5 * fs.T_t and j > 0:
+            other = j - 1
+        else:
+            other = min(j + 1, fs.n - 1) if support[k] == 0 else j - 1
+        pj, po = fs.p[j], (fs.p[other] if other >= 0 else np.array([0.0, -fs.p[j][1]]))
+        left, right = (pj, po) if fs.side[j] > 0 else (po, pj)
+        out[k, 0], out[k, 1] = left, right
+    return out
+
+
+# ---------------------------------------------------------------- the speed check
+
+def speed_peaks(plan, lo: float = 0.0, hi: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Peak |qdot| per joint and its time, over the samples with ``lo <= t < hi``."""
+    tr = plan.trajectory
+    t = tr.t
+    sel = (t >= lo - 1e-9) & (t < hi - 1e-9)
+    dq = np.abs(tr.dq[sel])
+    k = dq.argmax(axis=0)
+    return dq[k, np.arange(dq.shape[1])], t[sel][k]
+
+
+def _with(cfg: ExowalkConfig, **gait) -> ExowalkConfig:
+    from exowalk.config import config_from_dict
+
+    d = cfg.model_dump(mode="json")
+    for path, v in gait.items():
+        node = d["gait"]
+        parts = path.split(".")
+        for p in parts[:-1]:
+            node = node[p]
+        node[parts[-1]] = v
+    return config_from_dict(d)
+
+
+def _stretch_for(cfg: ExowalkConfig, factor: float) -> float:
+    """The smallest stretch >= ``k factor`` with a period of whole ``dt`` (and, where one is
+    within 50 ``dt`` of it, a start of whole ``dt`` too, so the plan can tile)."""
+    g = cfg.gait
+    k_min = g.stretch * factor
+    two_T = 2.0 * g.step.T_S
+    n0 = math.ceil(k_min * two_T / g.dt - 1e-9)
+    start = g.weight_shift + g.initial_step.T_S
+    for n in range(n0, n0 + 50):
+        k = n * g.dt / two_T
+        s = k * start / g.dt
+        if abs(s - round(s)) < 1e-6:
+            return k
+    return n0 * g.dt / two_T
+
+
+def _scaled_step(cfg: ExowalkConfig, T_new: float) -> dict:
+    s = cfg.gait.initial_step
+    f = T_new / s.T_S
+    return {"initial_step.T_S": T_new, "initial_step.t_X": s.t_X * f, "initial_step.t_Z": s.t_Z * f}
+
+
+def _over(plan, vlim: float, lo: float, hi: float):
+    v, t = speed_peaks(plan, lo, hi)
+    c = int(np.argmax(v))
+    return (float(v[c]), float(t[c]), JOINTS[c]) if v[c] > vlim else None
+
+
+def _fmt(j: str, v: float, t: float, vlim: float) -> str:
+    return f"{j} {v:.2f} rad/s at t = {t:.2f} s above the drive's {vlim:.2f} rad/s"
+
+
+def _slow_start(cfg, plan_fn, vlim, notes, scale=None, p=None):
+    """Step 2 of the module docstring (``scale``: step 3's proportional growth)."""
+    p = plan_fn(cfg) if p is None else p
+    S = p.periodic_start
+    over = _over(p, vlim, 0.0, S)
+    if over is None:
+        return cfg, p
+    v, t, j = over
+    g = cfg.gait
+    k = g.stretch
+    in_shift = t < k * g.weight_shift
+    T0 = g.weight_shift if in_shift else g.initial_step.T_S
+    unit = g.dt / k  # one dt of stretched time, in gait time
+    name = "gait.weight_shift" if in_shift else "gait.initial_step.T_S"
+
+    def cfg_n(n):
+        T = round(T0 + n * unit, 9)
+        return _with(cfg, weight_shift=T) if in_shift else _with(cfg, **_scaled_step(cfg, T))
+
+    def feasible(n):
+        c = cfg_n(n)
+        try:
+            pp = plan_fn(c)
+        except ExowalkError as e:
+            raise ExowalkError(name, f"the start is too fast for the drive ({_fmt(j, v, t, vlim)}) and "
+                               f"slowed to {name} = {T0 + n * unit:g} s it fails: {e}") from None
+        return _over(pp, vlim, 0.0, pp.periodic_start) is None, c, pp
+
+    n_max = int(math.ceil((MAX_START_FACTOR - 1.0) * T0 / unit))
+    if scale is not None:
+        n = max(1, int(math.ceil((v / vlim * scale - 1.0) * T0 / unit)))
+        ok, c, pp = feasible(min(n, n_max))
+        lo = None
+    else:
+        lo, n = 0, max(1, int(math.ceil((v / vlim - 1.0) * T0 / unit)))
+        while True:
+            ok, c, pp = feasible(min(n, n_max))
+            if ok or n >= n_max:
+                break
+            lo, n = n, 2 * n
+        n = min(n, n_max)
+        while ok and n - lo > 1:
+            mid = (lo + n) // 2
+            ok_m, c_m, pp_m = feasible(mid)
+            if ok_m:
+                n, c, pp = mid, c_m, pp_m
+            else:
+                lo = mid
+    if not ok and n >= n_max:
+        raise ExowalkError(name, f"the start cannot be slowed enough for the drive: {_fmt(j, v, t, vlim)}, "
+                           f"still too fast at {MAX_START_FACTOR:g} x its planned length")
+    T_new = round(T0 + n * unit, 9)
+    notes.append({"parameter": name, "from": T0, "to": T_new,
+                  "reason": _fmt(j, v, t, vlim),
+                  "text": f"retimed: {name} {T0:g} -> {T_new:g} s (x{T_new / T0:.3f}, stretched "
+                          f"{k * T0:g} -> {k * T_new:g} s): {_fmt(j, v, t, vlim)}; the repeated cycle "
+                          "is unchanged"})
+    return c, pp
+
+
+def _slow_cycle(cfg, plan_fn, vlim, notes, p=None):
+    p = plan_fn(cfg) if p is None else p
+    over = _over(p, vlim, p.periodic_start, math.inf)
+    if over is None:
+        return cfg, p
+    v, t, j = over
+    k0 = cfg.gait.stretch
+    k = _stretch_for(cfg, v / vlim)
+    if not k < 1e3:  # pragma: no cover
+        raise ExowalkError("gait.stretch", _fmt(j, v, t, vlim))
+    cfg = _with(cfg, stretch=k)
+    try:
+        p = plan_fn(cfg)
+    except ExowalkError as e:
+        raise ExowalkError("plant.drive", f"the repeated cycle is too fast for the drive ({_fmt(j, v, t, vlim)}) "
+                           f"and the walk slowed to gait.stretch = {k:g} fails: {e}") from None
+    notes.append({"parameter": "gait.stretch", "from": k0, "to": k, "reason": _fmt(j, v, t, vlim),
+                  "text": f"retimed: gait.stretch {k0:g} -> {k:g} (period {2 * k0 * cfg.gait.step.T_S:g} -> "
+                          f"{2 * k * cfg.gait.step.T_S:g} s): {_fmt(j, v, t, vlim)} in the repeated cycle"})
+    return cfg, p
+
+
+@lru_cache(maxsize=32)
+def _retimed(key: str, vlim: float, correct: bool):
+    """Steps 1-3 (cached per config: the search plans the walk a few times). Returns the
+    retimed config and the notes, as JSON."""
+    from exowalk.config import config_from_dict
+    from exowalk.planning.gait import plan_literal
+
+    cfg = config_from_dict(json.loads(key))
+    notes: list = []
+    cfg, p = _slow_cycle(cfg, plan_literal, vlim, notes)
+    cfg, p = _slow_start(cfg, plan_literal, vlim, notes, p=p)
+    if correct:
+        wm = walking_model_for(cfg)
+
+        def plan_fn(c):
+            return plan_literal(c, True, wm, True)
+
+        p = plan_fn(cfg)
+        for _ in range(ROUNDS):
+            before = len(notes)
+            cfg, p = _slow_cycle(cfg, plan_fn, vlim, notes, p)
+            cfg, p = _slow_start(cfg, plan_fn, vlim, notes, scale=1.0, p=p)
+            if len(notes) == before:
+                break
+    return json.dumps(cfg.model_dump(mode="json")), json.dumps(notes)
+
+
+def plan_within_limits(cfg: ExowalkConfig, tile: bool = True):
+    """:func:`~exowalk.planning.gait.plan_gait`: the plan, checked (and retimed) against the drive."""
+    from exowalk.config import config_from_dict
+    from exowalk.model.drive import drive_params
+    from exowalk.planning.gait import plan_literal
+
+    correct = correction_wanted(cfg)
+    wm = walking_model_for(cfg)
+    d = drive_params(cfg.plant.drive)
+    vlim = float(d.speed_limit)
+    enforce = bool(cfg.gait.enforce_drive_limits)
+    notes: list = []
+    run = cfg
+    if enforce:
+        key, nj = _retimed(json.dumps(cfg.model_dump(mode="json"), sort_keys=True), vlim, correct)
+        run, notes = config_from_dict(json.loads(key)), json.loads(nj)
+    plan = plan_literal(run, tile, wm, correct)
+    ground = condition(cfg) == "ground"
+    torques = torque_check(run, wm, plan) if (ground and wm is not None) else None
+    peaks, times = speed_peaks(plan)
+    violations = [f"{j} needs {peaks[c]:.2f} rad/s at t = {times[c]:.2f} s; the drive gives "
+                  f"{vlim:.2f} rad/s ({cfg.plant.drive.max_motor_speed_rpm:g} r/min / {cfg.plant.drive.ratio:g})"
+                  for c, j in enumerate(JOINTS) if peaks[c] > vlim * (1 + 1e-9)]
+    if enforce and violations:
+        raise ExowalkError("plant.drive", "the plan cannot be made feasible for the drive: " + "; ".join(violations))
+    over_torque = [] if torques is None else [
+        f"{j} needs {r['peak_nm']:.1f} N m at t = {r['t_s']:.2f} s; the drive gives {r['limit_nm']:.1f} N m"
+        for j, r in torques.items() if r["peak_nm"] > r["limit_nm"]]
+    _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct)
+    return plan
+
+
+def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct) -> None:
+    meta = plan.meta
+    share = float(getattr(getattr(getattr(cfg.plant, "ground", None), "crutch", None), "weight_support", 0.0))
+    meta["drive_limits"] = {
+        "enforced": enforce,
+        "speed_limit_rad_s": vlim,
+        "speed_feasible": not violations,
+        "speed_violations": violations,
+        "torque_limit_nm": {j: float(d.torque_limit[c]) for c, j in enumerate(JOINTS)},
+        "torque_checked": torques is not None,
+        "torque_weight_support": share if torques is not None else None,
+        "peak_torque": torques,
+        "torque_feasible": None if torques is None else not over_torque,
+        "torque_violations": over_torque,
+        "retimed": notes,
+        "gait": {"stretch": run.gait.stretch, "weight_shift": run.gait.weight_shift,
+                 "initial_step_T_S": run.gait.initial_step.T_S},
+    }
+    c = plan.correction
+    if c is None:
+        meta["multibody_zmp_margin_mm"] = None
+        meta["multibody_zmp"] = None
+        return
+    single = c.support != 0
+    k = int(np.argmin(c.margin))
+    err = np.hypot(*(c.zmp_mb - c.zmp).T)
+    meta["multibody_zmp_margin_mm"] = float(1e3 * c.margin.min())
+    meta["multibody_zmp"] = {
+        "corrected": bool(correct),
+        "iterations": int(c.iterations),
+        "margin_t_s": float(c.t[k]),
+        "margin_single_support_mm": float(1e3 * c.margin[single].min()) if single.any() else None,
+        "margin_uncorrected_mm": float(1e3 * c.first_margin.min()),
+        "margin_periodic_mm": float(1e3 * c.margin[c.t >= plan.periodic_start - 1e-9].min()),
+        "max_error_mm": float(1e3 * err.max()),
+        "rms_error_mm": float(1e3 * np.sqrt(np.mean(err**2))),
+        "sample_s": float(c.t[1] - c.t[0]),
+        "com_gain": [float(x) for x in c.alpha],
+        "omega_c": float(c.omega_c),
+    }
