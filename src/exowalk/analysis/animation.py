@@ -107,6 +107,9 @@ def build_scene(folder: str | Path, cfg=None, fps: float = 15.0, speed: float = 
         raise ExowalkError("--speed", f"must be a positive number, got {speed}")
     d = Path(folder)
     cfg = cfg or ExowalkConfig()
+    if cfg.plant.user_model is not None:
+        raise ExowalkError("plant.user_model", "exowalk animate/view draw the built-in exoskeleton + wearer "
+                                               "model only; run them without this config")
     plan_dir = (d / "trajectory.csv").exists() and (d / "plan.csv").exists()
     if plan_dir:
         tr = pd.read_csv(d / "trajectory.csv")

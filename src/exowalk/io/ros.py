@@ -186,7 +186,8 @@ def export(folder: str | Path, out: str | Path, fmt: str) -> dict[str, int]:
         except ImportError as err:  # pragma: no cover
             raise ExowalkError("--format", "mcap needs the ROS extra: pip install 'exowalk[ros]'") from err
         out.parent.mkdir(parents=True, exist_ok=True)
-        with open(out, "wb") as f:
+        part = out.with_name(out.name + ".part")  # renamed when complete: no half file under out's name
+        with open(part, "wb") as f:
             w = Writer(f)
             w.start(profile="ros2", library="exowalk")
             schemas, channels = {}, {}
@@ -201,6 +202,7 @@ def export(folder: str | Path, out: str | Path, fmt: str) -> dict[str, int]:
                               data=ts.serialize_cdr(msg, TOPICS[topic]))
                 counts[topic] = counts.get(topic, 0) + 1
             w.finish()
+        part.replace(out)
     else:
         from rosbags.rosbag2 import Writer
 
