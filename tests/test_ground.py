@@ -117,7 +117,7 @@ def test_crutch_rule_and_weight_support():
     gr = cfg.plant.ground
     assert K * gr.fall_distance == pytest.approx(gr.crutch.load_at_fall * gm.weight)
     assert D == pytest.approx(2 * np.sqrt(K * gm.mass))
-    assert Kr == pytest.approx(K * gm.hat_height ** 2)
+    assert Kr == pytest.approx(K * gm.shoulder_height ** 2)
     q0, pelvis = straight_pose(cfg)
     plant = stand(cfg, q0, pelvis, seconds=1.0)
     G = plant.ground_log[plant.tick - 1]
@@ -141,3 +141,109 @@ def test_fall_ends_with_when_and_why():
             break
     assert plant.fell and 0.0 < plant.fall_time < 3.0
     assert "pelvis" in plant.fall_reason or "touched the floor" in plant.fall_reason
+
+
+@pytest.mark.slow
+def test_cop_from_contacts_equals_pinocchio_zmp_of_the_motion():
+    """Two engines: the CoP MuJoCo's contact forces give equals the ZMP of the ground wrench
+    that Pinocchio's centroidal dynamics of the same (measured) motion needs, after the known
+    crutch wrench is taken off. The motion is imposed: the plan's weight shift (both feet on
+    the floor), tracked by stiff joints and stiff crutches."""
+    import pinocchio as pin
+
+    from exowalk.model.multibody import zmp_from_centroidal
+    from exowalk.planning import plan_gait
+    from exowalk.sim.ground import pelvis_table
+    from exowalk.sim.loop import reference_table
+
+    cfg = config_from_dict({"gait": {"enforce_drive_limits": False, "multibody_zmp_correction": False},
+                            "plant": {"condition": "ground", "disturbance": {"enabled": False},
+                                      "ground": {"crutch": {"load_at_fall": 1.0}}}})
+    plan = plan_gait(cfg)
+    n = 1500
+    t = np.arange(n) * 1e-3
+    QD, DQD, _ = reference_table(plan.trajectory, t)
+    plant = GroundPlant(cfg, pelvis_table(plan, t), horizon=n * 1e-3)
+    plant.reset(QD[0])
+    pd, ref = PDController(STIFF), Reference()
+    pm, qi, vi = pinocchio_ground(plant.gm.description)
+    pdata = pm.createData()
+    d, gm = plant.data, plant.gm
+    names = list(JOINTS) + list(ANKLES)
+    import mujoco
+
+    jq = [gm.mj.jnt_qposadr[mujoco.mj_name2id(gm.mj, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in names]
+    jv = [gm.mj.jnt_dofadr[mujoco.mj_name2id(gm.mj, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in names]
+    com, h = np.zeros((n, 3)), np.zeros((n, 6))
+
+    def centroidal(k):
+        q = np.zeros(pm.nq)
+        v = np.zeros(pm.nv)
+        q[0:3] = d.qpos[0:3]
+        w, x, y, z = d.qpos[3:7]
+        q[3:7] = (x, y, z, w)
+        R = d.xmat[gm.pelvis_body].reshape(3, 3)
+        v[0:3] = R.T @ d.qvel[0:3]
+        v[3:6] = d.qvel[3:6]
+        q[qi] = d.qpos[jq]
+        v[vi] = d.qvel[jv]
+        hg = pin.computeCentroidalMomentum(pm, pdata, q, v)
+        com[k] = pdata.com[0]
+        h[k, :3], h[k, 3:] = hg.linear, hg.angular
+
+    centroidal(0)
+    for k in range(n - 1):
+        ref.q[:], ref.dq[:] = QD[k], DQD[k]
+        plant.apply(pd.step(k * 1e-3, plant.q, plant.dq, ref))
+        plant.advance()
+        assert not plant.fell
+        centroidal(k + 1)
+    G = plant.ground_log
+    ks = np.arange(300, n - 1, 10)  # after the start's transient
+    dh = (h[ks + 1] - h[ks - 1]) / 2e-3  # dh_G/dt: the external wrench (less gravity) about the COM
+    # the crutch wrench acted over [t_k, t_k+1) at the pelvis origin: take it off, about the COM
+    F = G[ks][:, [col("support_fx"), col("support_fy"), col("support_fz")]]
+    M = G[ks][:, [col("support_mx"), col("support_my"), col("support_mz")]]
+    P = G[ks][:, [col("pelvis_x"), col("pelvis_y"), col("pelvis_z")]]
+    dh_ground = dh.copy()
+    dh_ground[:, :3] -= F
+    dh_ground[:, 3:] -= M + np.cross(P - com[ks], F)
+    zmp = zmp_from_centroidal(com[ks], dh_ground, gm.mass, cfg.plant.gravity)
+    cop = G[ks][:, [col("cop_x"), col("cop_y")]]
+    err = np.hypot(cop[:, 0] - zmp["zmp_mb_x"], cop[:, 1] - zmp["zmp_mb_y"])
+    assert np.sqrt(np.mean(err ** 2)) < 1e-3, err.max()
+    assert np.ptp(cop[:, 1]) > 0.02  # the weight shift moved the CoP: the check is not vacuous
+
+
+@pytest.mark.slow
+def test_simulate_plant_ground_writes_the_columns_and_metrics(tmp_path, capsys):
+    import json
+
+    import pandas as pd
+
+    from exowalk.cli import main
+
+    out = tmp_path / "g"
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "--plant", "ground", "--duration", "0.5", "--no-figures", "--out", str(out)])
+    assert e.value.code == 0
+    df = pd.read_csv(out / "log.csv")
+    for c in GROUND_COLUMNS:
+        assert c in df.columns
+    assert df["cop_x"].notna().all()  # standing: never in flight
+    g = json.loads((out / "metrics.json").read_text())["ground"]
+    for key in ("crutch_load_mean_bw", "crutch_load_peak_bw", "fell", "fall_time_s", "cop_inside_share",
+                "cop_vs_zmp_rms_mm", "cop_vs_mbzmp_rms_mm", "foot_slip_mm", "stance_torque_peak_nm"):
+        assert key in g
+    assert set(g["stance_torque_peak_nm"]) == set(JOINTS)
+    assert "ground:" in capsys.readouterr().out
+
+
+def test_bad_plant_is_one_line_exit_2(tmp_path, capsys):
+    from exowalk.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "--plant", "moon", "--duration", "0.1", "--out", str(tmp_path / "x")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--plant" in err[0]

@@ -128,7 +128,8 @@ def _contact_segments(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, support: np.ndarray, mbzmp: tuple,
                    weight_n: float, foot: tuple[float, float], torque_limit: np.ndarray, fell: bool,
-                   fall_time_s: float, fall_reason: str, crutch: dict, load_share: float = 0.05) -> dict:
+                   fall_time_s: float, fall_reason: str, crutch: dict, dq: np.ndarray | None = None,
+                   speed_limit: float | None = None, load_share: float = 0.05) -> dict:
     """metrics.json's ``ground`` object from the ground plant's columns (``sim/ground.py``).
 
     - ``crutch_load_mean_bw`` / ``crutch_load_peak_bw``: |F_support| / W (W = total weight,
@@ -141,7 +142,8 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
     - ``foot_slip_mm``: the largest horizontal travel of a sole's centre within one loaded
       contact (vertical force above ``load_share`` W);
     - ``stance_torque_peak_nm``: per joint, the peak |tau| while its leg's foot is loaded;
-      ``at_limit_share``: ticks with some joint at its torque limit / ticks.
+      ``at_limit_share``: ticks with some joint at its torque limit / ticks;
+    - ``peak_speed_rad_s`` per joint (from ``dq``) beside the drive's ``speed_limit_rad_s``.
     """
     t = np.asarray(t)
     n = len(t)
@@ -193,6 +195,9 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
         "foot_slip_mm": 1e3 * slip,
         "stance_torque_peak_nm": peaks,
         "at_limit_share": float(at_lim.mean()) if n else 0.0,
+        "peak_speed_rad_s": ({j: float(np.max(np.abs(dq[:, i]))) for i, j in enumerate(joints)}
+                             if dq is not None and len(dq) else {}),
+        "speed_limit_rad_s": None if speed_limit is None else float(speed_limit),
         "grf_peak_bw": {s: float(np.nanmax(cols[f"grf_{s}_z"]) / W) for s in ("l", "r")},
         "weight_n": W,
         "single_support_ticks": int(single.sum()),

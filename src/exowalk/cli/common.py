@@ -43,3 +43,19 @@ def check_duration(duration: float | None) -> float | None:
     if duration is not None and not (0.0 < duration < float("inf")):
         raise ExowalkError("--duration", f"must be a positive, finite number of seconds, got {duration}")
     return duration
+
+
+PlantOpt = Annotated[
+    Optional[str],
+    typer.Option("--plant", help="suspended (the bench test) or ground (on a floor, with crutches); "
+                 "default: plant.condition.", show_default=False),
+]
+
+
+def with_plant(cfg: ExowalkConfig, plant: str | None) -> ExowalkConfig:
+    """``cfg`` with ``plant.condition`` set by ``--plant`` (unchanged when absent)."""
+    if plant is None:
+        return cfg
+    if plant not in ("suspended", "ground"):
+        raise ExowalkError("--plant", f"must be suspended or ground, got {plant!r}")
+    return cfg.model_copy(update={"plant": cfg.plant.model_copy(update={"condition": plant})})

@@ -14,8 +14,8 @@ from typing import Annotated, Optional
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config,
-                                out_dir)
+from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config,
+                                out_dir, with_plant)
 from exowalk.errors import ExowalkError
 
 DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc")
@@ -110,10 +110,11 @@ def compare(
     ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")] = True,
     logs: Annotated[str, typer.Option("--logs", help="Keep each run's log.csv: all, main (pd, arc) or none.")] = "all",
+    plant: PlantOpt = None,
     config: ConfigOpt = None,
 ) -> None:
     """Run PD and every ARC variant on the same plant and compare MAE/RMSE per joint (Fig. 16)."""
-    cfg = get_config(config)
+    cfg = with_plant(get_config(config), plant)
     check_duration(duration)
     names_ = DEFAULT_CONTROLLERS if controllers is None else tuple(
         c.strip() for c in controllers.split(",") if c.strip())

@@ -15,7 +15,8 @@ from typing import Annotated
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config, out_dir
+from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config, out_dir,
+                                with_plant)
 
 
 @app.command("reproduce")
@@ -26,6 +27,9 @@ def reproduce(
     units_experiment: Annotated[bool, typer.Option(
         "--units-experiment/--no-units-experiment",
         help="Also compare with the controllers' output read as motor-side torque.")] = True,
+    ground: Annotated[bool, typer.Option(
+        "--ground/--no-ground", help="Also walk PD and the best ARC on the ground (\"Walking on the ground\").")] = True,
+    plant: PlantOpt = None,
     config: ConfigOpt = None,
 ) -> None:
     """Plan, simulate PD and every ARC variant, compare, and write report.html."""
@@ -41,7 +45,7 @@ def reproduce(
     from exowalk.planning import plan_gait, write_plan
 
     check_duration(duration)
-    cfg = get_config(config)
+    cfg = with_plant(get_config(config), plant)
     folder = out_dir(out)
     t0 = time.perf_counter()
     config_toml = config_to_toml(cfg)
@@ -58,13 +62,27 @@ def reproduce(
 
     sections.append(animation_section(folder, cfg))  # walk_plan.gif: one cycle, small
     cmp_dir = folder / "compare"
-    run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True,
-                   echo=typer.echo, logs="main")
+    results = run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True,
+                             echo=typer.echo, logs="main")
     for name in ("pd", "arc"):
         sections += tracking_sections(cmp_dir / name, name, folder)
     sections += learning_sections(cmp_dir / "arc", "arc", folder)
     sections += compare_sections(cmp_dir, folder)
     sections.insert(0, claims_section(folder, cmp_dir))
+    if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
+        from exowalk.analysis.figures_ground import ground_sections
+        from exowalk.cli.simulate_cmd import best_arc, walk_on_ground
+
+        from exowalk.errors import ExowalkError
+
+        names = ["pd", best_arc(results)]
+        try:
+            walk_on_ground(cfg, out_dir(folder / "ground"), names, duration, seed, echo=typer.echo)
+            sections += ground_sections({n: folder / "ground" / n for n in names}, folder, note=[
+                f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]})."])
+        except ExowalkError as err:  # e.g. no plan the drives can execute on the ground
+            typer.echo(f"walking on the ground: not run: {err}", err=True)
+            sections.append(Section("Walking on the ground", text=[f"Not run: {err}"]))
     if units_experiment and cfg.control.output_scale == 1.0:
         scale = cfg.plant.drive.ratio * cfg.plant.drive.efficiency
         motor_cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"output_scale": scale})})

@@ -1,4 +1,10 @@
-"""``exowalk simulate``: one closed-loop run on the simulated exoskeleton -> log.csv, metrics.json, Figs. 7-10."""
+"""``exowalk simulate``: one closed-loop run on the simulated exoskeleton -> log.csv, metrics.json, Figs. 7-10.
+
+``--plant ground`` puts the exoskeleton and its wearer on a floor with crutches
+(``sim/ground.py``): log.csv adds the ground columns, metrics.json the ``ground`` object, and
+the figures of ``analysis/figures_ground.py`` are drawn. :func:`walk_on_ground` runs several
+controllers on the ground for the report (``exowalk reproduce``).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,54 @@ from typing import Annotated, Optional
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config, out_dir
+from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config,
+                                out_dir, with_plant)
+
+
+def ground_summary(m: dict) -> str:
+    """One line of the ``ground`` metrics."""
+    g = m["ground"]
+    fall = f"FELL at {g['fall_time_s']:.2f} s ({g['fall_reason']})" if g["fell"] else "no fall"
+    inside = "-" if g["cop_inside_share"] is None else f"{100 * g['cop_inside_share']:.1f} %"
+    return (f"ground: {fall}; crutch load mean {100 * g['crutch_load_mean_bw']:.1f} % / peak "
+            f"{100 * g['crutch_load_peak_bw']:.1f} % of the weight; CoP inside the stance foot {inside} of single "
+            f"support; torque at the limit on {100 * g['at_limit_share']:.2f} % of ticks")
+
+
+def best_arc(results: dict) -> str:
+    """The ARC variant with the lowest mean RMSE over the joints in ``{name: metrics}``."""
+    import numpy as np
+
+    arcs = {n: float(np.mean([v["rmse_deg"] for v in m["joints"].values()])) for n, m in results.items()
+            if n.startswith("arc")}
+    return min(arcs, key=arcs.get) if arcs else "arc"
+
+
+def walk_on_ground(cfg, folder, controllers, duration=None, seed=None, echo=print, figures=True) -> dict:
+    """Simulate each controller on the ground (``plant.condition = "ground"``) into
+    ``folder/<name>/``; returns ``{name: metrics}``."""
+    from pathlib import Path
+
+    from exowalk.control.registry import make_controller
+    from exowalk.planning import plan_gait
+    from exowalk.sim.log import write_log
+    from exowalk.sim.loop import simulate as run
+
+    cfg = with_plant(cfg, "ground")
+    plan = plan_gait(cfg)
+    out = {}
+    for name in controllers:
+        ctrl = make_controller(name, cfg, plan.trajectory)
+        log = run(cfg, ctrl, plan.trajectory, duration=duration, seed=seed, plan=plan)
+        sub = Path(folder) / name
+        write_log(log, sub)
+        if figures:
+            from exowalk.analysis.figures_ground import ground_figures
+
+            ground_figures(sub, name, (cfg.body.foot_length, cfg.body.foot_width))
+        out[name] = log.metrics()
+        echo(f"{name} on the ground: {log.duration:.1f} s in {log.wall_s:.1f} s; " + ground_summary(out[name]))
+    return out
 
 
 @app.command("simulate")
@@ -18,6 +71,7 @@ def simulate(
     seed: SeedOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,
     log_format: Annotated[str, typer.Option("--log-format", help="csv (log.csv), parquet (log.parquet, same columns) or both.")] = "csv",
+    plant: PlantOpt = None,
     config: ConfigOpt = None,
 ) -> None:
     """Track the planned gait with a controller on the simulated exoskeleton + wearer."""
@@ -28,23 +82,30 @@ def simulate(
     from exowalk.sim.log import write_log
     from exowalk.sim.loop import simulate as run
 
-    cfg = get_config(config)
+    cfg = with_plant(get_config(config), plant)
     check_duration(duration)
     if log_format not in LOG_FORMATS:
         raise ExowalkError("--log-format", f"must be one of {', '.join(LOG_FORMATS)}, got {log_format!r}")
     folder = out_dir(out)
-    traj = plan_gait(cfg).trajectory
+    plan = plan_gait(cfg)
+    traj = plan.trajectory
     ctrl = make_controller(controller, cfg, traj)
-    log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True)
+    log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True, plan=plan)
     log_file, _ = write_log(log, folder, fmt=log_format)
     if figures:
         from exowalk.analysis.figures_tracking import tracking_sections
 
         tracking_sections(folder, controller)
+        if log.ground is not None:
+            from exowalk.analysis.figures_ground import ground_figures
+
+            ground_figures(folder, controller, (cfg.body.foot_length, cfg.body.foot_width))
     m = log.metrics()
     typer.echo(f"{controller}: {log.duration:.1f} s simulated in {log.wall_s:.2f} s "
                f"({log.realtime_factor:.0f}x real time), {m['saturated_ticks']} joint-ticks clipped by the drive, "
                f"{m['at_limit_ticks']} at the torque limit")
     for j, v in m["joints"].items():
         typer.echo(f"  {j}: MAE {v['mae_deg']:.3f} deg  RMSE {v['rmse_deg']:.3f} deg")
+    if "ground" in m:
+        typer.echo(ground_summary(m))
     typer.echo(f"wrote {log_file}, {folder / 'metrics.json'}")

@@ -14,7 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from exowalk.cli import app
-from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, check_duration, get_config
+from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, PlantOpt, check_duration, get_config, with_plant
 
 
 def summary_table(csv_path: Path, echo=typer.echo) -> None:
@@ -80,6 +80,7 @@ def sweep(
     ] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Keep the jobs already in DIR/sweep.csv, run the rest.")] = False,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write sweep.png.")] = True,
+    plant: PlantOpt = None,
     config: ConfigOpt = None,
 ) -> None:
     """Sweep config parameters (gains, disturbances, gait, seeds) across controllers.
@@ -88,7 +89,7 @@ def sweep(
     from exowalk.errors import ExowalkError
     from exowalk.sweep import parse_controllers, parse_param, parse_seeds, run_sweep
 
-    cfg = get_config(config)
+    cfg = with_plant(get_config(config), plant)
     check_duration(duration)
     axes = [parse_param(p) for p in (param or [])]
     if seed is not None:
@@ -104,6 +105,7 @@ def sweep(
                *(["--duration", repr(duration)] if duration is not None else []), "--backend", backend,
                *(["--workers", str(workers)] if workers is not None else []),
                *(["--ray-address", ray_address] if ray_address else []), *(["--resume"] if resume else []),
+               *(["--plant", plant] if plant is not None else []),
                *(["--config", str(config)] if config is not None else []), "--out", str(out)]
     res = run_sweep(cfg, axes, names, folder, duration=duration, backend=backend, workers=workers,
                     ray_address=ray_address, resume=resume, command=command,

@@ -215,7 +215,8 @@ class CrutchConfig(StrictModel):
     ground"): the spring carries ``load_at_fall`` of the total weight W when the pelvis is
     ``fall_distance`` off its plan, K = load_at_fall W / fall_distance; damping critical for
     the total mass, D = 2 sqrt(K m); the rotational spring is the same spring at the
-    head-arms-trunk COM height L above the hips, K_r = K L^2, D_r = D L^2.
+    shoulders, L above the hips (where the crutches' forces enter through the arms),
+    K_r = K L^2, D_r = D L^2.
     """
 
     stiffness: PositiveFloat | None = Field(None, description="translational stiffness [N/m]; default by the rule")
@@ -246,6 +247,11 @@ class GroundConfig(StrictModel):
     )
     ankle_roll_stiffness: NonNegativeFloat = Field(
         20.0, description="passive ankle roll (inversion/eversion) stiffness [N m/rad]"
+    )
+    ankle_rest: Literal["neutral", "foot_flat"] = Field(
+        "neutral", description="rest angle of the ankle springs: neutral (the foot at right angles to the "
+        "shank: purely passive) or foot_flat (the angle that keeps the sole level for the reference posture: "
+        "the wearer holding the foot as the plan assumes, compliant about it)"
     )
     fall_distance: PositiveFloat = Field(0.15, description="the run ends when the pelvis is this far from its plan [m]")
     crutch: CrutchConfig = Field(default_factory=CrutchConfig)

@@ -10,7 +10,9 @@ into the walking one without a number of its own for the legs:
   ankle joints at the ankle site: pitch (``*ap``, + = dorsiflexion, axis -y) then roll
   (``*ar``, the hip roll's axis; + = the foot's sole turned like the hip's abduction), each a
   spring-damper about neutral (docs/interpretation.md, "Walking on the ground": Riener &
-  Edrich 1999 for the pitch stiffness, the foot critically damped for the damping). The roll
+  Edrich 1999 for the pitch stiffness, the foot critically damped for the damping), or, with
+  ``plant.ground.ankle_rest = "foot_flat"``, about the angle that keeps the sole level for the
+  reference posture (the plant applies that spring; the model's joints then carry the damping only). The roll
   joint stands for the wearer's subtalar joint and the exoskeleton's cuff and sole compliance:
   without it a rigid sole under a rolled leg stands on one edge;
 - the sole is a contact box ``body.foot_length x body.foot_width`` (0.275 x 0.125 m) of
@@ -42,7 +44,8 @@ from exowalk.model import PlantModel
 from exowalk.model.description import Description, Geom, Inertial, JointSpec, Link, describe
 from exowalk.model.drive import drive_params
 from exowalk.model.mjcf import Floor, mujoco_model
-from exowalk.model.upper_body import hat_inertial
+from exowalk.model.anthropometry import DELEVA_REF_HEIGHT
+from exowalk.model.upper_body import SUPR_ABOVE_MIDH, hat_inertial
 
 ANKLE_PITCH_RANGE = (-0.87, 0.52)  # rad: 50 deg plantar- to 30 deg dorsiflexion
 ANKLE_ROLL_RANGE = (-0.35, 0.35)  # rad
@@ -61,11 +64,13 @@ def _about_axis(inn: Inertial, axis: np.ndarray) -> float:
     return float(a @ inn.inertia @ a) + inn.mass * d2
 
 
-def _passive(name: str, axis, k: float, c: float | None, inertia: float, rng) -> JointSpec:
+def _passive(name: str, axis, k: float, c: float | None, inertia: float, rng, spring: float = 1.0) -> JointSpec:
+    """A passive hinge: spring ``k`` about neutral (``spring = 0``: the plant applies it),
+    damping ``c`` or, by default, the foot critically damped on it, c = 2 sqrt(k I)."""
     damping = 2.0 * math.sqrt(k * inertia) if c is None else float(c)
     return JointSpec(name=name, axis=tuple(float(a) for a in axis), lower=rng[0], upper=rng[1], limited=True,
                      armature=0.0, damping=damping, frictionloss=0.0, effort=0.0, velocity=math.inf,
-                     stiffness=float(k), springref=0.0, actuated=False)
+                     stiffness=float(k) * spring, springref=0.0, actuated=False)
 
 
 def ground_description(cfg: ExowalkConfig) -> Description:
@@ -83,6 +88,8 @@ def ground_description(cfg: ExowalkConfig) -> Description:
                Geom("capsule", (0.12,), fromto=(0.0, 0.0, 0.15, 0.0, 0.0, trunk_top), contact=True,
                     name="trunk")))]
     ls, ha, th = b.shank_length, b.ankle_height, gr.sole_thickness
+    # foot_flat: the springs act about a moving rest angle the plant applies (sim/ground.py)
+    spring = 0.0 if gr.ankle_rest == "foot_flat" else 1.0
     for lk in desc.links[1:]:
         side = lk.name[0]
         caps = tuple(dataclasses.replace(g, contact=True, name=f"{lk.name}_{i}")
@@ -105,13 +112,13 @@ def ground_description(cfg: ExowalkConfig) -> Description:
         links.append(Link(
             name=f"{side}_ankle_link", parent=lk.name, pos=(0.0, 0.0, -ls),
             joint=_passive(f"{side}ap", pitch_axis, gr.ankle_stiffness, gr.ankle_damping,
-                           _about_axis(foot_in, pitch_axis), ANKLE_PITCH_RANGE),
+                           _about_axis(foot_in, pitch_axis), ANKLE_PITCH_RANGE, spring),
             inertial=mid,
         ))
         links.append(Link(
             name=f"{side}_foot", parent=f"{side}_ankle_link", pos=(0.0, 0.0, 0.0),
             joint=_passive(f"{side}ar", roll_axis, gr.ankle_roll_stiffness, None,
-                           _about_axis(foot_in, roll_axis), ANKLE_ROLL_RANGE),
+                           _about_axis(foot_in, roll_axis), ANKLE_ROLL_RANGE, spring),
             inertial=foot_rest, parts=tuple(foot),
             geoms=(Geom("box", (0.5 * b.foot_length, 0.5 * b.foot_width, 0.5 * th), pos=(0.0, 0.0, -ha + 0.5 * th),
                         contact=True, name=f"{side}_sole"),),
@@ -145,7 +152,7 @@ class GroundModel(PlantModel):
     sole_geoms: tuple[int, int] = (0, 0)
     mass: float = 0.0
     weight: float = 0.0
-    hat_height: float = 0.0  # HAT COM above the hip axis [m] (the crutch rule's lever)
+    shoulder_height: float = 0.0  # shoulder-joint centres above the hip axis [m] (the crutch rule's lever)
 
 
 def floor_of(cfg: ExowalkConfig) -> Floor:
@@ -185,18 +192,19 @@ def ground_model(cfg: ExowalkConfig, desc: Description | None = None) -> GroundM
         sole_geoms=(geom("l_sole"), geom("r_sole")),
         mass=mass,
         weight=mass * cfg.plant.gravity,
-        hat_height=float(hat_inertial(cfg).com[2]),
+        shoulder_height=SUPR_ABOVE_MIDH * cfg.body.height / DELEVA_REF_HEIGHT,
     )
 
 
 def crutch_gains(cfg: ExowalkConfig, gm: GroundModel) -> tuple[float, float, float, float]:
     """(K, D, K_r, D_r) of the crutch spring: the configured values, else the rule of
     :class:`~exowalk.config.plant.CrutchConfig` (K = load_at_fall W / fall_distance,
-    D = 2 sqrt(K m), K_r = K L^2, D_r = D L^2 with L the HAT COM height)."""
+    D = 2 sqrt(K m), K_r = K L^2, D_r = D L^2 with L the shoulders' height above the hips,
+    where the crutches' forces enter the body through the arms)."""
     cr, gr = cfg.plant.ground.crutch, cfg.plant.ground
     k = cr.stiffness if cr.stiffness is not None else cr.load_at_fall * gm.weight / gr.fall_distance
     d = cr.damping if cr.damping is not None else 2.0 * math.sqrt(k * gm.mass)
-    L2 = gm.hat_height ** 2
+    L2 = gm.shoulder_height ** 2
     kr = cr.rot_stiffness if cr.rot_stiffness is not None else k * L2
     dr = cr.rot_damping if cr.rot_damping is not None else d * L2
     return float(k), float(d), float(kr), float(dr)

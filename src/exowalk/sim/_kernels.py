@@ -159,3 +159,10 @@ def ground_read(cfrc_ext, c, feet, pelvis_body, xfrc, qpos, P, k, fall_distance,
         if a0 * a0 + a1 * a1 + a2 * a2 > 1e-12:
             return 2
     return 0
+
+
+@njit(cache=True)
+def ankle_springs(qpos, qadr, dadr, A, k, K, qfrc):
+    """qfrc[dadr[i]] = -K[i] (qpos[qadr[i]] - A[k, i]): the ankle springs about a moving rest angle."""
+    for i in range(qadr.shape[0]):
+        qfrc[dadr[i]] = -K[i] * (qpos[qadr[i]] - A[k, i])

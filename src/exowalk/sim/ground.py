@@ -16,6 +16,9 @@ measured pelvis. A fall ends the run: ``fell``, ``fall_time``, ``fall_reason`` s
 why (the pelvis more than ``plant.ground.fall_distance`` from its plan, or a body other than
 the soles touching the floor); ``advance`` then does nothing more.
 
+With ``plant.ground.ankle_rest = "foot_flat"`` the ankle springs act about the flat-foot
+angles of ``joint_path`` (the reference q per tick), applied as generalised forces.
+
 At ``reset(q, dq)`` the pelvis stands upright at the plan's first pose, the joints at ``q`` and
 the ankles at the angles that put both soles flat (:func:`~exowalk.model.ground.flat_foot_ankles`).
 """
@@ -74,7 +77,7 @@ class GroundPlant(MujocoPlant):
 
     def __init__(self, cfg: ExowalkConfig, pelvis_path: tuple[np.ndarray, np.ndarray], seed: int | None = None,
                  horizon: float | None = None, gait_period: float | None = None,
-                 model: GroundModel | None = None):
+                 model: GroundModel | None = None, joint_path: np.ndarray | None = None):
         gm = model if model is not None else ground_model(cfg)
         super().__init__(cfg, seed=seed, horizon=horizon, gait_period=gait_period, model=gm)
         self.gm = gm
@@ -101,6 +104,16 @@ class GroundPlant(MujocoPlant):
         self.fell = False
         self.fall_time = math.nan
         self.fall_reason = ""
+        # ankle_rest = foot_flat: springs about the flat-foot angles of the reference joint path
+        self._arest = None
+        if gr.ankle_rest == "foot_flat":
+            if joint_path is None:
+                raise ExowalkError("plant.ground.ankle_rest", "foot_flat needs the reference joint path")
+            qref = np.asarray(joint_path, float)
+            self._arest = np.ascontiguousarray(np.stack([flat_foot_ankles(r) for r in qref]))
+            self._ak = np.array([gr.ankle_stiffness, gr.ankle_roll_stiffness] * 2)
+            self._aq = np.ascontiguousarray(gm.ankle_qpos, dtype=np.int64)
+            self._ad = np.ascontiguousarray(gm.ankle_dof, dtype=np.int64)
 
     def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
         super().reset(q, dq)
@@ -144,6 +157,8 @@ class GroundPlant(MujocoPlant):
             return
         K.crutch_wrench(self._qpos_all, self._qvel_all, self.P, self.V, self.tick, self.K, self.D, self.Kr,
                         self.Dr, self.lift, self._xipos, self._xfrc, self.ground_log)
+        if self._arest is not None:
+            K.ankle_springs(self._qpos_all, self._aq, self._ad, self._arest, self.tick, self._ak, self._qfrc)
         super().advance()
         if self.tick < self.n_rows:
             self._read()

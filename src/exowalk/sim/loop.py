@@ -21,7 +21,7 @@ import numpy as np
 from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS, N_JOINTS
-from exowalk.planning.trajectory import JointTrajectory, Reference, gait_phase_array
+from exowalk.reference import JointTrajectory, Reference, gait_phase_array
 from exowalk.sim import _kernels as K
 from exowalk.sim.plant import MujocoPlant
 
@@ -114,7 +114,7 @@ class SimLog:
         """metrics.json's ``ground`` object (:func:`exowalk.analysis.metrics.ground_metrics`)."""
         from exowalk.analysis.metrics import ground_metrics
 
-        return ground_metrics(self.t, self.plant_columns, self.tau, self.joints, **self.ground)
+        return ground_metrics(self.t, self.plant_columns, self.tau, self.joints, dq=self.dq, **self.ground)
 
 
 def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -226,6 +226,7 @@ def simulate(
     n = max(int(round(duration * rate)), 1)
     seed = cfg.plant.seed if seed is None else int(seed)
     t = np.arange(n) * dt
+    QD, DQD, DDQD = reference_table(trajectory, t)
     ground = cfg.plant.condition == "ground" or hasattr(plant, "ground_log")
     if ground and plan is None:
         from exowalk.planning import plan_gait
@@ -235,12 +236,12 @@ def simulate(
         if ground:
             from exowalk.sim.ground import GroundPlant, pelvis_table
 
-            plant = GroundPlant(cfg, pelvis_table(plan, t), seed=seed, horizon=n * dt, gait_period=trajectory.period)
+            plant = GroundPlant(cfg, pelvis_table(plan, t), seed=seed, horizon=n * dt, gait_period=trajectory.period,
+                                joint_path=QD)
         else:
             plant = MujocoPlant(cfg, seed=seed, horizon=n * dt, gait_period=trajectory.period)
     name = getattr(controller, "name", type(controller).__name__)
 
-    QD, DQD, DDQD = reference_table(trajectory, t)
     PHASE = phase_table(trajectory, t).tolist()  # Python floats: ref.phase = PHASE[k] allocates nothing
     Q = np.zeros((n, N_JOINTS))
     DQ = np.zeros((n, N_JOINTS))
@@ -352,6 +353,7 @@ def _ground_outputs(cfg: ExowalkConfig, plant, plan, t: np.ndarray) -> tuple[dic
         "weight_n": float(plant.gm.weight),
         "foot": (cfg.body.foot_length, cfg.body.foot_width),
         "torque_limit": plant.torque_limit.copy(),
+        "speed_limit": float(plant.pm.drive.speed_limit),
         "fell": bool(plant.fell),
         "fall_time_s": float(plant.fall_time),
         "fall_reason": plant.fall_reason,

@@ -1,0 +1,231 @@
+"""Walking on the ground: figures and the report section, from the runs' files.
+
+Each run folder holds ``log.csv`` and ``metrics.json`` of ``exowalk simulate --plant ground``
+(the ground columns of DESIGN.md plus ``sole_*`` and ``zmp_plan_*``). Per run:
+
+- ``ground_cop_<name>.png``: the centre of pressure, the planned ZMP and the soles (one
+  rectangle per loaded contact, where it began) in the x-y plane;
+- ``ground_grf_<name>.png``: the vertical ground force of each foot and the crutches'
+  vertical force over time, in body weights (the double hump of human gait, or its lack);
+- ``ground_crutch_<name>.png``: the crutch load |F_support| / W with the targets (10 % mean,
+  25 % peak);
+- ``ground_torque_<name>.png``: the hip and knee pitch torques while their leg is loaded,
+  against the drive's limit.
+
+:func:`ground_sections` returns the report's "Walking on the ground" section: those figures
+and one table of issue 9's targets per controller (a target not met is said so).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from exowalk.analysis.report import Figure, Section, Table
+from exowalk.joints import JOINTS
+
+TARGETS = {"crutch_mean": 0.10, "crutch_peak": 0.25, "cop_inside": 0.99, "at_limit": 0.01, "ratio": 1.0 / 3.0}
+PITCH = ("lhp", "lkp", "rhp", "rkp")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _load(run: Path):
+    from exowalk.io.tables import read_log
+
+    df = read_log(run)
+    metrics = json.loads((run / "metrics.json").read_text())
+    return df, metrics
+
+
+def _contacts(loaded: np.ndarray) -> list[int]:
+    m = np.concatenate([[False], loaded, [False]]).astype(np.int8)
+    return list(np.flatnonzero(np.diff(m) == 1))
+
+
+def ground_figures(run: str | Path, name: str, foot: tuple[float, float] = (0.275, 0.125)) -> list[Path]:
+    """Write the four PNGs of one ground run into ``run``; returns their paths."""
+    plt = _plt()
+    from matplotlib.patches import Rectangle
+
+    run = Path(run)
+    df, metrics = _load(run)
+    g = metrics["ground"]
+    W = g["weight_n"]
+    t = df["t"].to_numpy()
+    out = []
+    loaded = {s: df[f"grf_{s}_z"].to_numpy() > 0.05 * W for s in ("l", "r")}
+
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    for s, col in (("l", "tab:blue"), ("r", "tab:orange")):
+        x, y = df[f"sole_{s}_x"].to_numpy(), df[f"sole_{s}_y"].to_numpy()
+        for k in _contacts(loaded[s]):
+            ax.add_patch(Rectangle((x[k] - foot[0] / 2, y[k] - foot[1] / 2), foot[0], foot[1], fill=False,
+                                   ec=col, lw=0.8))
+    ax.plot(df["zmp_plan_x"], df["zmp_plan_y"], color="k", lw=1.0, label="planned ZMP")
+    ax.plot(df["cop_x"], df["cop_y"], color="tab:red", lw=0.6, label="CoP (contact forces)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{name}: centre of pressure, planned ZMP, soles (blue left, orange right)")
+    p = run / f"ground_cop_{name}.png"
+    fig.tight_layout()
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    out.append(p)
+
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    ax.plot(t, df["grf_l_z"] / W, label="left foot", lw=0.8)
+    ax.plot(t, df["grf_r_z"] / W, label="right foot", lw=0.8)
+    ax.plot(t, df["support_fz"] / W, label="crutches (vertical)", lw=0.8, color="tab:green")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("vertical force / W")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{name}: vertical ground force per foot")
+    p = run / f"ground_grf_{name}.png"
+    fig.tight_layout()
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    out.append(p)
+
+    fig, ax = plt.subplots(figsize=(9, 3.0))
+    load = np.sqrt(df["support_fx"] ** 2 + df["support_fy"] ** 2 + df["support_fz"] ** 2) / W
+    ax.plot(t, load, lw=0.8, color="tab:green", label="|F_support| / W")
+    ax.axhline(TARGETS["crutch_mean"], ls="--", color="k", lw=0.8, label="10 % (mean target)")
+    ax.axhline(TARGETS["crutch_peak"], ls=":", color="k", lw=0.8, label="25 % (peak target)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("crutch load / W")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{name}: crutch load")
+    p = run / f"ground_crutch_{name}.png"
+    fig.tight_layout()
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    out.append(p)
+
+    limits = metrics.get("torque_limit_nm", {})
+    fig, axs = plt.subplots(2, 1, figsize=(9, 4.6), sharex=True)
+    for ax, (label, pair) in zip(axs, (("hip pitch", ("lhp", "rhp")), ("knee pitch", ("lkp", "rkp")))):
+        for j in pair:
+            tau = df[f"tau_{j}"].to_numpy().copy()
+            tau[~loaded[j[0]]] = np.nan
+            ax.plot(t, tau, lw=0.7, label=f"{j} (stance)")
+        lim = limits.get(pair[0])
+        if lim:
+            ax.axhline(lim, ls="--", color="k", lw=0.8)
+            ax.axhline(-lim, ls="--", color="k", lw=0.8)
+        ax.set_ylabel(f"{label} [N m]")
+        ax.legend(loc="upper right", fontsize=8)
+    axs[-1].set_xlabel("t [s]")
+    axs[0].set_title(f"{name}: stance-joint torques (dashed: drive limit)")
+    p = run / f"ground_torque_{name}.png"
+    fig.tight_layout()
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    out.append(p)
+    return out
+
+
+def _fmt_share(v) -> str:
+    return "-" if v is None else f"{100 * v:.1f} %"
+
+
+def target_rows(runs: dict[str, Path]) -> list[list[object]]:
+    """One row per target and one column per run: the measured value and whether it is met."""
+    ms = {n: json.loads((Path(r) / "metrics.json").read_text()) for n, r in runs.items()}
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+
+    rows: list[list[object]] = []
+    cells = []
+    for m in ms.values():
+        g = m["ground"]
+        cells.append("no fall" if not g["fell"] else f"FELL at {g['fall_time_s']:.2f} s: {g['fall_reason']}")
+    rows.append(["no fall", *cells])
+    cells = []
+    for m in ms.values():
+        g = m["ground"]
+        ok = (g["crutch_load_mean_bw"] or 0) <= TARGETS["crutch_mean"] and (g["crutch_load_peak_bw"] or 0) <= \
+            TARGETS["crutch_peak"]
+        cells.append(f"{_fmt_share(g['crutch_load_mean_bw'])} / {_fmt_share(g['crutch_load_peak_bw'])} "
+                     f"({verdict(ok)})")
+    rows.append(["crutch load mean <= 10 %, peak <= 25 % of W", *cells])
+    cells = []
+    for m in ms.values():
+        v = m["ground"]["cop_inside_share"]
+        cells.append(f"{_fmt_share(v)} ({verdict(v is not None and v >= TARGETS['cop_inside'])})")
+    rows.append(["CoP inside the stance foot >= 99 % of single support", *cells])
+    cells = []
+    for m in ms.values():
+        v = m["ground"]["at_limit_share"]
+        cells.append(f"{_fmt_share(v)} ({verdict(v < TARGETS['at_limit'])})")
+    rows.append(["torque at the drive limit < 1 % of ticks", *cells])
+    cells = []
+    for m in ms.values():
+        g = m["ground"]
+        pk = g.get("peak_speed_rad_s", {})
+        lim = g.get("speed_limit_rad_s")
+        worst = max(pk, key=pk.get) if pk else None
+        if worst is None or lim is None:
+            cells.append("-")
+        else:
+            cells.append(f"{worst} {pk[worst]:.2f} rad/s vs {lim:.2f} ({verdict(pk[worst] <= lim)})")
+    rows.append(["peak joint speed within the drive's", *cells])
+    names = list(ms)
+    if "pd" in ms:
+        pd_rmse = np.mean([ms["pd"]["joints"][j]["rmse_deg"] for j in PITCH])
+        cells = []
+        for n in names:
+            r = np.mean([ms[n]["joints"][j]["rmse_deg"] for j in PITCH])
+            cells.append(f"{r:.2f} deg" if n == "pd" else
+                         f"{r:.2f} deg = {r / pd_rmse:.2f} x PD ({verdict(r / pd_rmse <= TARGETS['ratio'])})")
+        rows.append(["mean RMSE of the pitch joints; learning <= 1/3 of PD", *cells])
+    for key, label in (("cop_vs_zmp_rms_mm", "CoP vs planned ZMP, RMS [mm]"),
+                       ("cop_vs_mbzmp_rms_mm", "CoP vs the plan's multibody ZMP, RMS [mm]"),
+                       ("foot_slip_mm", "foot slip within a contact [mm]")):
+        rows.append([label, *[("-" if m["ground"][key] is None else f"{m['ground'][key]:.1f}") for m in ms.values()]])
+    return rows
+
+
+def ground_sections(runs: dict[str, str | Path], report_dir: str | Path, note: list[str] | None = None) -> list[Section]:
+    """The "Walking on the ground" section for the runs ``{name: folder}``; PNGs beside each
+    run, paths relative to ``report_dir``."""
+    rel = Path(report_dir)
+    runs = {n: Path(r) for n, r in runs.items()}
+    figs = []
+    for name, run in runs.items():
+        for p in ground_figures(run, name):
+            kind = p.stem.split("_")[1]
+            caption = {
+                "cop": "centre of pressure (red), planned ZMP (black) and the soles of each loaded contact",
+                "grf": "vertical ground force per foot and the crutches' vertical force, in body weights",
+                "crutch": "crutch load |F_support| / W against the 10 % mean and 25 % peak targets",
+                "torque": "hip and knee pitch torques while their leg is loaded (dashed: the drive's limit)",
+            }[kind]
+            figs.append(Figure(os.path.relpath(p, rel), f"{name}: {caption}."))
+    header = ["target (issue 9)", *runs]
+    text = [
+        "The exoskeleton and its wearer on a floor (plant.condition = \"ground\"): a free-floating pelvis "
+        "with the wearer's head-arms-trunk, soles 0.275 x 0.125 m, passive ankles, the crutches as a "
+        "spring-damper wrench between the pelvis and its planned pose. The joint controllers track the "
+        "planned joint angles; the crutch load measures how much balance help the gait needs. "
+        "See docs/interpretation.md, \"Walking on the ground\".",
+        *(note or []),
+    ]
+    return [Section("Walking on the ground", text=text, figures=figs,
+                    tables=[Table("Issue 9's targets on the ground (default config)", header, target_rows(runs))])]
+
+
+__all__ = ["JOINTS", "ground_figures", "ground_sections", "target_rows"]
