@@ -4,6 +4,14 @@
 every plan.csv signal for 50 s at 1 kHz). ``plan_steps_ms``: the same for walks of 10, 40 and
 160 steps (duration set so the walk holds that many steps); ``plan_steps_direct_ms``: the
 same with every sample evaluated from the pieces (``tile=False``), the planner's raw cost.
+
+``plan_50s_ms`` is the whole ``plan_gait``: the drive check and the multibody ZMP check of the
+suspended default (the retiming search cached, as on every call after a config's first).
+The parts (planning/drive_limits.py, planning/mbzmp.py): ``plan_literal_50s_ms`` the Section II
+planner alone (``plan_literal``, no drive or multibody check: what ``plan_50s_ms`` was before);
+``plan_retime_search_ms`` the default's first call (the bisection on the initial step);
+``plan_ground_50s_ms`` the ground default with the multibody ZMP correction (retiming cached)
+and ``plan_ground_first_ms`` its first call (both retiming stages and the correction).
 """
 
 from __future__ import annotations
@@ -22,9 +30,23 @@ def config_for_steps(n_steps: int) -> ExowalkConfig:
 def run(quick: bool = False) -> dict:
     from exowalk.planning import plan_gait
 
+    from exowalk.planning import drive_limits
+    from exowalk.planning.gait import plan_literal
+
     reps = 3 if quick else 15
     cfg = ExowalkConfig()
-    out: dict = {"plan_50s_ms": round(median_ms(lambda: plan_gait(cfg), reps), 3)}
+    out: dict = {"plan_50s_ms": round(median_ms(lambda: plan_gait(cfg), reps), 3),
+                 "plan_literal_50s_ms": round(median_ms(lambda: plan_literal(cfg), reps), 3)}
+    ground = config_from_dict({"plant": {"condition": "ground"}})
+    out["plan_ground_50s_ms"] = round(median_ms(lambda: plan_gait(ground), max(1, reps // 3)), 3)
+
+    def first(c):
+        drive_limits._retimed.cache_clear()
+        plan_gait(c)
+
+    out["plan_retime_search_ms"] = round(median_ms(lambda: first(cfg), max(1, reps // 5)), 3)
+    out["plan_ground_first_ms"] = round(median_ms(lambda: first(ground), max(1, reps // 5)), 3)
+    drive_limits._retimed.cache_clear()
     steps, direct = {}, {}
     for n in (10, 40, 160):
         c = config_for_steps(n)
