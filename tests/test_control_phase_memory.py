@@ -48,7 +48,7 @@ def test_phase_closed_form_and_sim_table_agree():
 
 
 def test_sim_loop_and_realtime_loop_feed_the_same_phase(tmp_path):
-    from exowalk.hardware.backends import synthetic_trajectory
+    from synthetic import synthetic_trajectory
     from exowalk.hardware.bus import MockBus
     from exowalk.hardware.loop import RealtimeLoop
     from exowalk.sim.loop import simulate

@@ -11,10 +11,11 @@ from exowalk.config import ExowalkConfig
 from exowalk.config.hardware import SimFault
 from exowalk.control.pd import PDController
 from exowalk.errors import ExowalkError
-from exowalk.hardware.backends import open_backend, synthetic_trajectory
+from exowalk.hardware.backends import open_backend
 from exowalk.hardware.faults import KINDS, DrillBus, expected
 from exowalk.hardware.loop import RealtimeLoop
 from exowalk.hardware.supervisor import stale_limit
+from synthetic import synthetic_trajectory
 
 AT = 0.3  # [s] after enable: past the start ramp's first cycles, well before the run ends
 

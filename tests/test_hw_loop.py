@@ -14,11 +14,12 @@ import pytest
 
 from exowalk.config import ExowalkConfig
 from exowalk.control.pd import PDController
-from exowalk.hardware.backends import open_backend, reference_trajectory, synthetic_trajectory
+from exowalk.hardware.backends import open_backend, reference_trajectory
 from exowalk.hardware.bus import MockBus
 from exowalk.hardware.log import read_log
 from exowalk.hardware.loop import RealtimeLoop, smoothstep
 from exowalk.joints import JOINTS, columns
+from synthetic import synthetic_trajectory
 
 
 RELAXED_TOML = """

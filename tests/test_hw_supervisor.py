@@ -13,7 +13,7 @@ from exowalk.hardware.bus import JointState, MockBus
 from exowalk.hardware.supervisor import UNTRUSTED, SafetyState, Supervisor, Trip, stale_limit
 from exowalk.joints import INDEX, N_JOINTS
 from exowalk.planning.trajectory import Reference
-from exowalk.hardware.backends import synthetic_trajectory
+from synthetic import synthetic_trajectory
 from test_hw_supervisor_kernel import ReferenceSupervisor
 
 P = 0.001

@@ -50,8 +50,8 @@ _LAZY: dict[str, tuple[str, str]] = {
     # planning (Section II)
     "plan_gait": ("exowalk.planning.gait", "plan_gait"),
     "GaitPlan": ("exowalk.planning.gait", "GaitPlan"),
-    "JointTrajectory": ("exowalk.planning.trajectory", "JointTrajectory"),
-    "Reference": ("exowalk.planning.trajectory", "Reference"),
+    "JointTrajectory": ("exowalk.reference", "JointTrajectory"),
+    "Reference": ("exowalk.reference", "Reference"),
     # controllers (Section III)
     "make_controller": ("exowalk.control.registry", "make_controller"),
     # plant (eq. 14)
@@ -148,6 +148,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs; nothing is imported at run time
     from exowalk.model.urdf import to_urdf
     from exowalk.planning.gait import GaitPlan, plan_gait
     from exowalk.planning.io import write_plan
-    from exowalk.planning.trajectory import JointTrajectory, Reference
+    from exowalk.reference import JointTrajectory, Reference
     from exowalk.sim.log import write_log
     from exowalk.sim.loop import SimLog, simulate

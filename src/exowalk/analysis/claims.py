@@ -14,54 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import ConvexHull
 
 from exowalk.analysis.figures_compare import PAPER_CLAIM
 from exowalk.analysis.figures_compare import verdict as ratio_verdict
 from exowalk.analysis.report import Section, Table
+from exowalk.analysis.support import zmp_margin, zmp_margins
 from exowalk.joints import JOINTS
-
-
-def _support_polygons(meta: dict, t: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(time mask, 2-D corner points of the feet on the ground) per support configuration."""
-    g = meta["geometry"]
-    hx, hy = 0.5 * g["foot_length"], 0.5 * g["foot_width"]
-    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-    out = []
-    steps = meta["footsteps"]
-    feet0 = meta["initial_feet"]
-    first = steps[0]["t_start"] if steps else np.inf
-    out.append((t < first, np.vstack([corners + np.array(feet0["left"]), corners + np.array(feet0["right"])])))
-    for s in steps:
-        stance = np.array([s["zmp_x"], s["zmp_y"]])
-        other_y = feet0[s["swing_side"]][1]
-        in_step = (t >= s["t_start"]) & (t < s["t_end"])
-        for lo, hi, sx in ((s["t_start"], s["swing_start"], s["swing_from_x"]),
-                           (s["swing_end"], s["t_end"], s["swing_to_x"])):
-            m = in_step & (t >= lo) & (t < hi)
-            out.append((m, np.vstack([corners + stance, corners + np.array([sx, other_y])])))
-        m = in_step & (t >= s["swing_start"]) & (t < s["swing_end"])
-        out.append((m, corners + stance))
-    return out
-
-
-def zmp_margin(plan: pd.DataFrame, meta: dict) -> float:
-    """Smallest distance [m] of the ZMP inside its support polygon (negative: outside)."""
-    t = plan["t"].to_numpy()
-    zmp = plan[["zmp_x", "zmp_y"]].to_numpy()
-    covered = np.zeros(len(t), bool)
-    margin = np.inf
-    for mask, pts in _support_polygons(meta, t):
-        if not mask.any():
-            continue
-        covered |= mask
-        hull = ConvexHull(pts)
-        # equations: n . x + d <= 0 inside, |n| = 1, so -(n.x + d) is the distance to each face.
-        dist = -(zmp[mask] @ hull.equations[:, :2].T + hull.equations[:, 2])
-        margin = min(margin, float(dist.min(axis=1).min()))
-    if not covered.all():  # after the last footstep: no support polygon defined
-        margin = min(margin, np.inf)
-    return margin
 
 
 def _cycle_rmse(metrics: dict, j: str) -> list[float]:
@@ -81,8 +39,6 @@ def claims_section(plan_dir: Path, compare_dir: Path, arc: str = "arc", base: st
                  f"smallest ZMP margin inside the feet's support polygon: {margin * 1000:.1f} mm",
                  "agrees" if margin >= 0 else "DISAGREES"])
     if (plan_dir / "plan_mbzmp.csv").is_file():
-        from exowalk.analysis.figures_zmp import zmp_margins
-
         z = zmp_margins(plan, pd.read_csv(plan_dir / "plan_mbzmp.csv"), meta)
         rows.append(["(beyond the paper) the same ZMP computed with the full exoskeleton + wearer "
                      "multibody model stays in the support polygon",

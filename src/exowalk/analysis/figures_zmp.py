@@ -3,12 +3,9 @@
 Reads ``plan.csv``, ``plan.json`` and ``plan_mbzmp.csv`` (the multibody ZMP of
 ``exowalk.model.multibody``, written by ``exowalk plan --zmp-check``) in ``out_dir``:
 
-- :func:`support_margin`: per sample, the distance of a point inside its support polygon
-  (negative outside), with the support polygons of ``analysis.claims`` (single support: the
-  stance foot, 0.275 x 0.125 m centred at the footstep's ZMP point; double support: the
-  convex hull of both feet);
-- :func:`zmp_margins`: the LIPM margin (the whole plan, ``claims.zmp_margin``), the multibody
-  margin, the time the multibody ZMP spends outside, the largest distance between the two ZMPs;
+- ``support_margin`` / ``zmp_margins`` (from :mod:`exowalk.analysis.support`, re-exported):
+  the distance of a point inside its support polygon, the LIPM and multibody margins, the time
+  the multibody ZMP spends outside, the largest distance between the two ZMPs;
 - :func:`zmp_sections`: ``plan_mbzmp_xy.png`` (footprints, both ZMPs and the multibody COM in
   the x-y plane), ``plan_mbzmp_t.png`` (x, y and the margins against time) and a table.
 """
@@ -20,52 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import ConvexHull
 
-from exowalk.analysis.claims import _support_polygons, zmp_margin
 from exowalk.analysis.report import Figure, Section, Table
-
-
-def support_margin(t: np.ndarray, xy: np.ndarray, meta: dict) -> np.ndarray:
-    """Distance [m] of ``xy[k]`` inside the support polygon at ``t[k]`` (negative: outside;
-    NaN after the last footstep, where no polygon is defined)."""
-    out = np.full(len(t), np.nan)
-    for mask, pts in _support_polygons(meta, np.asarray(t)):
-        if not mask.any():
-            continue
-        hull = ConvexHull(pts)
-        d = -(xy[mask] @ hull.equations[:, :2].T + hull.equations[:, 2])
-        out[mask] = d.min(axis=1)
-    return out
-
-
-def zmp_margins(plan: pd.DataFrame, mb: pd.DataFrame, meta: dict) -> dict:
-    """The check's numbers (metres, seconds).
-
-    ``lipm_margin_m``: smallest margin of plan.csv's ZMP (every plan sample);
-    ``mb_margin_m`` / ``mb_margin_t_s``: smallest margin of the multibody ZMP and when;
-    ``mb_outside_s``: time the multibody ZMP is outside (samples outside x their spacing);
-    ``mb_margin_periodic_m``: the smallest margin from the start of the repeated cycle on;
-    ``max_distance_m`` / ``max_distance_t_s``: largest |ZMP_mb - ZMP_LIPM| at mb's samples.
-    """
-    t = mb["t"].to_numpy()
-    xy = mb[["zmp_mb_x", "zmp_mb_y"]].to_numpy()
-    m = support_margin(t, xy, meta)
-    k = int(np.nanargmin(m))
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    lipm = np.column_stack([np.interp(t, plan["t"], plan["zmp_x"]), np.interp(t, plan["t"], plan["zmp_y"])])
-    dist = np.hypot(*(xy - lipm).T)
-    periodic = t >= meta.get("periodic_start_s", 0.0)
-    return {
-        "lipm_margin_m": float(zmp_margin(plan, meta)),
-        "mb_margin_m": float(zmp_margin(pd.DataFrame({"t": t, "zmp_x": xy[:, 0], "zmp_y": xy[:, 1]}), meta)),
-        "mb_margin_t_s": float(t[k]),
-        "mb_margin_periodic_m": float(np.nanmin(m[periodic])) if periodic.any() else float("nan"),
-        "mb_outside_s": float(np.sum(m < 0) * dt),
-        "max_distance_m": float(dist.max()),
-        "max_distance_t_s": float(t[int(dist.argmax())]),
-        "sample_s": dt,
-    }
+from exowalk.analysis.support import support_margin, zmp_margins
 
 
 def _load(out_dir: Path):

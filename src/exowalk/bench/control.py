@@ -17,7 +17,7 @@ import numpy as np
 
 from exowalk.config import ExowalkConfig
 from exowalk.control.registry import make_controller
-from exowalk.planning.trajectory import JointTrajectory, Reference
+from exowalk.reference import JointTrajectory, Reference
 
 PERIOD = 5.2
 

@@ -2,7 +2,9 @@
 
 Errors a user can cause (a bad config, a bad argument, an unreachable step) print one line
 ``exowalk: error: <field>: <problem>`` and exit with status 2, never a traceback.
-Each command lives in its own module of this package and registers itself on ``app``.
+Each command lives in its own module of this package and registers itself on ``app``
+(:mod:`exowalk.cli.app`); importing them here, in this order, is what builds the command list
+of ``exowalk --help``.
 """
 
 from __future__ import annotations
@@ -11,24 +13,15 @@ import sys
 
 import typer
 
+from exowalk.cli.app import app
 from exowalk.errors import ExowalkError
 
-app = typer.Typer(
-    name="exowalk",
-    help="Plan, simulate and run DCM walking with adaptive repetitive control.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
+# isort: off
+from exowalk.cli import bench_cmd, config_cmd, run_cmd, model_cmd, simulate_cmd, plan_cmd  # noqa: F401
+from exowalk.cli import compare_cmd, reproduce_cmd, sweep_cmd, animate_cmd, export_cmd, view_cmd  # noqa: F401
+# isort: on
 
-# Sub-command modules register themselves on ``app`` when imported.
-from exowalk.cli import bench_cmd, config_cmd, run_cmd  # noqa: E402,F401
-from exowalk.cli import model_cmd, simulate_cmd  # noqa: E402,F401
-from exowalk.cli import plan_cmd  # noqa: E402,F401
-from exowalk.cli import compare_cmd  # noqa: E402,F401
-from exowalk.cli import reproduce_cmd  # noqa: E402,F401
-from exowalk.cli import sweep_cmd  # noqa: E402,F401
-from exowalk.cli import animate_cmd, export_cmd, view_cmd  # noqa: E402,F401
+__all__ = ["app", "fail", "main"]
 
 
 def fail(msg: str) -> "typer.Exit":

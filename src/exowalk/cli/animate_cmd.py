@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, get_config
 from exowalk.errors import ExowalkError
 

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 
 
 @app.command("bench")

@@ -15,7 +15,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, get_config
 from exowalk.config import config_to_toml
 from exowalk.errors import ExowalkError

@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
 
 

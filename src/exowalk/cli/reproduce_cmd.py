@@ -14,7 +14,7 @@ from typing import Annotated
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config, out_dir,
                                 with_plant)
 

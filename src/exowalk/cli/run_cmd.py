@@ -8,8 +8,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, OutOpt, get_config, out_dir
+from exowalk.control.registry import names as controller_names
 
 
 @app.command("run")
@@ -21,7 +22,7 @@ def run(
     duration: Annotated[
         Optional[float], typer.Option("--duration", help="Run this many seconds (ramp included), then fade out; default: until Ctrl-C.")
     ] = None,
-    controller: Annotated[str, typer.Option("--controller", help="Controller name (pd, arc ...).")] = "pd",
+    controller: Annotated[str, typer.Option("--controller", help="Controller name: " + ", ".join(controller_names()) + ".")] = "pd",
     config: ConfigOpt = None,
     realtime: Annotated[
         Optional[bool],

@@ -12,9 +12,10 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config,
                                 out_dir, with_plant)
+from exowalk.control.registry import names as controller_names
 
 
 def ground_summary(m: dict) -> str:
@@ -66,7 +67,7 @@ def walk_on_ground(cfg, folder, controllers, duration=None, seed=None, echo=prin
 @app.command("simulate")
 def simulate(
     out: OutOpt,
-    controller: Annotated[str, typer.Option("--controller", help="pd, arc, arc-partial, arc-noobserver, rbf, arc-rlc, arc-phase, arc-rlc-phase.")] = "pd",
+    controller: Annotated[str, typer.Option("--controller", help=", ".join(controller_names()) + ".")] = "pd",
     duration: DurationOpt = None,
     seed: SeedOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,

@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.cli import app
+from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, PlantOpt, check_duration, get_config, with_plant
 
 

@@ -54,7 +54,7 @@ from exowalk.control.rbf import rbf_features, rbf_output, rbf_update
 from exowalk.control.saturation import s as s_fn
 from exowalk.control.saturation import sat
 from exowalk.errors import ExowalkError
-from exowalk.planning.trajectory import Reference
+from exowalk.reference import Reference
 
 LAW_NONE, LAW_FULL, LAW_PARTIAL = 0, 1, 2
 FAULT_BOUND = 1e6  # rad, rad/s, rad/s^2: any measurement beyond is a sensor fault

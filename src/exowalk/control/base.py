@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from exowalk.planning.trajectory import Reference
+from exowalk.reference import Reference
 
 
 @runtime_checkable

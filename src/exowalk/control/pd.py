@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from exowalk.config.control import PDConfig
-from exowalk.planning.trajectory import Reference
+from exowalk.reference import Reference
 
 ABSURD = 1e6  # rad or rad/s: no encoder reads this
 

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from exowalk.config import ExowalkConfig
 from exowalk.control.base import Controller
 from exowalk.errors import ExowalkError
-from exowalk.planning.trajectory import JointTrajectory
+from exowalk.reference import JointTrajectory
 
 Factory = Callable[[ExowalkConfig, JointTrajectory], Controller]
 _FACTORIES: dict[str, Factory] = {}

@@ -13,7 +13,7 @@ import numpy as np
 
 from exowalk.control.base import Controller
 from exowalk.errors import ExowalkError
-from exowalk.planning.trajectory import Reference
+from exowalk.reference import Reference
 
 
 class ScaledOutput:

@@ -9,14 +9,12 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import N_JOINTS
-from exowalk.planning.trajectory import JointTrajectory
+from exowalk.reference import JointTrajectory
 
 BACKENDS = ("sim", "mock", "canopen", "ethercat")
 
@@ -55,28 +53,10 @@ def open_backend(name: str, cfg: ExowalkConfig, q0: np.ndarray | None = None):
     return bus
 
 
-def synthetic_trajectory(period: float = 5.2, dt: float = 0.001, cycles: int = 2) -> JointTrajectory:
-    """A smooth periodic stand-in gait (hip +-15 deg, knee 5..45 deg, roll +-3 deg)."""
-    t = np.arange(int(round(cycles * period / dt)) + 1) * dt
-    w = 2.0 * math.pi / period
-    d = math.pi / 180.0
-    amp = np.array([15, 20, 15, 20, 3, 3]) * d
-    off = np.array([5, 25, 5, 25, 0, 0]) * d
-    ph = np.array([0.0, -0.5 * math.pi, math.pi, 0.5 * math.pi, math.pi, 0.0])
-    arg = w * t[:, None] + ph
-    q = off + amp * np.sin(arg)
-    dq = amp * w * np.cos(arg)
-    ddq = -amp * w * w * np.sin(arg)
-    return JointTrajectory(dt=dt, q=q, dq=dq, ddq=ddq, period=period, periodic_start=0.0)
-
-
 def reference_trajectory(cfg: ExowalkConfig) -> tuple[JointTrajectory, str]:
-    """The planned gait (``exowalk.planning.plan_gait``), or a synthetic one if the planner is absent."""
-    try:
-        from exowalk.planning import plan_gait  # type: ignore[attr-defined]
-    except ImportError:
-        T = 2.0 * cfg.gait.step.T_S * cfg.gait.stretch
-        return synthetic_trajectory(T, cfg.hardware.period), "synthetic"
+    """The planned gait (``exowalk.planning.plan_gait``) and where it came from."""
+    from exowalk.planning import plan_gait
+
     return plan_gait(cfg).trajectory, "plan_gait"
 
 

@@ -54,7 +54,7 @@ from exowalk.hardware.bus import JointBus, JointState
 from exowalk.hardware.log import CycleLog
 from exowalk.hardware.supervisor import SafetyState, Supervisor, Trip, check_reference
 from exowalk.joints import JOINTS, N_JOINTS, columns
-from exowalk.planning.trajectory import JointTrajectory, Reference
+from exowalk.reference import JointTrajectory, Reference
 
 PHASES = ["ramp", "gait", "fade", "done"]
 RAMP, GAIT, FADE, DONE = range(4)

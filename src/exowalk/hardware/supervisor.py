@@ -76,7 +76,7 @@ from numba import njit
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware.bus import JointState
 from exowalk.joints import JOINTS, N_JOINTS
-from exowalk.planning.trajectory import Reference
+from exowalk.reference import Reference
 
 
 class SafetyState(enum.IntEnum):

@@ -31,7 +31,7 @@ from exowalk.planning.ankle import SwingShape, ankle_trajectories, swing_shape
 from exowalk.planning.dcm import DCMReference, build_reference, desired_dcm, raw_reference
 from exowalk.planning.footsteps import DOUBLE, Footsteps, plan_footsteps
 from exowalk.planning.pelvis import pelvis_height
-from exowalk.planning.trajectory import JointTrajectory
+from exowalk.reference import JointTrajectory
 
 PLAN_COLUMNS: tuple[str, ...] = (
     "t", "com_x", "com_y", "dcm_x", "dcm_y", "dcm_ref_x", "dcm_ref_y", "zmp_x", "zmp_y",

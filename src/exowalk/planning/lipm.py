@@ -54,11 +54,6 @@ def dcm_velocity(zeta, p, w: float):
     return w * (zeta - p)
 
 
-def zmp_from_com(x, xdd, w: float):
-    """ZMP of the LIPM from eq. 1: ``p = x - xdd / omega^2``."""
-    return x - xdd / (w * w)
-
-
 def dcm_constant_zmp(zeta0, p, t, w: float):
     """DCM after time ``t`` under the constant ZMP ``p``, eq. 8."""
     e = np.exp(w * np.asarray(t, dtype=np.float64))

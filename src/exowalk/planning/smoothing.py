@@ -54,17 +54,6 @@ def coefficients(T_t: float, Pb: np.ndarray) -> np.ndarray:
     return c.T.reshape(*lead, N_COEF)
 
 
-def powers(s: np.ndarray, deriv: int = 0) -> np.ndarray:
-    """``d^deriv/ds^deriv P_zeta(s)`` as an array (..., 7)."""
-    s = np.asarray(s, dtype=np.float64)[..., None]
-    k = np.arange(N_COEF, dtype=np.float64)
-    fac = np.ones(N_COEF)
-    for m in range(deriv):
-        fac = fac * (k - m)
-    e = np.maximum(k - deriv, 0.0)
-    return np.where(k >= deriv, fac * s**e, 0.0)
-
-
 def polyval(c: np.ndarray, s: np.ndarray, deriv: int = 0) -> np.ndarray:
     """Evaluate ``sum_k c[..., k] d^deriv/ds^deriv s^k`` by Horner's rule (elementwise)."""
     c = np.asarray(c, dtype=np.float64)
