@@ -320,11 +320,10 @@ def _slow_cycle(cfg, plan_fn, vlim, notes, p=None):
 
 
 @lru_cache(maxsize=32)
-def _retimed(key: str, vlim: float, correct: bool):
+def _retimed(key: str, vlim: float, correct: bool, plan_literal):
     """Steps 1-3 (cached per config: the search plans the walk a few times). Returns the
     retimed config and the notes, as JSON."""
     from exowalk.config import config_from_dict
-    from exowalk.planning.gait import plan_literal
 
     cfg = config_from_dict(json.loads(key))
     notes: list = []
@@ -346,11 +345,13 @@ def _retimed(key: str, vlim: float, correct: bool):
     return json.dumps(cfg.model_dump(mode="json")), json.dumps(notes)
 
 
-def plan_within_limits(cfg: ExowalkConfig, tile: bool = True):
-    """:func:`~exowalk.planning.gait.plan_gait`: the plan, checked (and retimed) against the drive."""
+def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
+    """:func:`~exowalk.planning.gait.plan_gait`: the plan, checked (and retimed) against the drive.
+
+    ``plan_literal`` is :func:`exowalk.planning.gait.plan_literal`, passed in by ``plan_gait``
+    (this module does not import ``gait``: no import circle)."""
     from exowalk.config import config_from_dict
     from exowalk.model.drive import drive_params
-    from exowalk.planning.gait import plan_literal
 
     correct = correction_wanted(cfg)
     wm = walking_model_for(cfg)
@@ -360,7 +361,8 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool = True):
     notes: list = []
     run = cfg
     if enforce:
-        key, nj = _retimed(json.dumps(cfg.model_dump(mode="json"), sort_keys=True), vlim, correct)
+        key, nj = _retimed(json.dumps(cfg.model_dump(mode="json"), sort_keys=True), vlim, correct,
+                           plan_literal)
         run, notes = config_from_dict(json.loads(key)), json.loads(nj)
     plan = plan_literal(run, tile, wm, correct)
     ground = condition(cfg) == "ground"

@@ -151,7 +151,7 @@ def plan_gait(cfg: ExowalkConfig, tile: bool = True) -> GaitPlan:
     """
     from exowalk.planning.drive_limits import plan_within_limits
 
-    return plan_within_limits(cfg, tile)
+    return plan_within_limits(cfg, tile, plan_literal)
 
 
 def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool = False) -> GaitPlan:
