@@ -79,7 +79,7 @@ def test_sim_loop_and_realtime_loop_feed_the_same_phase(tmp_path):
     tr = synthetic_trajectory(0.8)  # within the supervisor's velocity limits
     bus = MockBus(hw.period, q0=tr.q[0], inertia=0.1, damping=2.0)
     rec = Recorder()
-    RealtimeLoop(hw, bus, rec, tr, tmp_path, duration=0.35, install_signals=False).run()
+    RealtimeLoop(hw, bus, rec, tr, tmp_path, duration=0.35, install_signals=False, stops="fade").run()
     t, ph = np.array(rec.seen[1:]).T  # [0] is the warm-up call outside the clock
     ref = Reference()
     ramp = ph == -1.0  # the start ramp (controller time held at 0) has no gait phase

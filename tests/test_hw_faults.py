@@ -44,7 +44,7 @@ def _run(tmp_path, backend, drills, duration=0.8):
     assert isinstance(bus, DrillBus)
     try:
         loop = RealtimeLoop(cfg.hardware, bus, PDController(cfg.control.pd), traj, tmp_path, duration=duration,
-                            install_signals=False)
+                            install_signals=False, stops="fade")  # the drill's run ends in a fade
         res = loop.run()
     finally:
         bus.close()

@@ -34,9 +34,8 @@ def test_ring_buffer_rows_come_out_in_order_with_names(tmp_path):
 
 def test_a_full_ring_drops_rows_instead_of_blocking(tmp_path):
     log = CycleLog(tmp_path / "l.csv", ["cycle"], capacity=8, flush=0.05)
-    log._stop = True  # a writer that never drains
-    log._wake.set()
-    log._thread.join()
+    log.writer.kill()  # a writer that never drains
+    log.writer.wait()
     n = 0
     for k in range(20):
         row = log.row()
@@ -45,6 +44,36 @@ def test_a_full_ring_drops_rows_instead_of_blocking(tmp_path):
             log.commit()
             n += 1
     assert n == 8 and log.dropped == 12
+    log.close()  # the rows the dead writer left are formatted in-process
+    d = pd.read_csv(tmp_path / "l.csv")
+    assert list(d.cycle) == list(range(8))
+
+
+def test_the_writer_is_another_process_and_outlives_a_kill_of_the_loop(tmp_path):
+    """The formatting never runs under the loop's GIL; rows committed before a kill -9 of the
+    loop's process are all written (the writer notices it was re-parented)."""
+    code = (
+        "import sys, time\n"
+        "from exowalk.hardware.log import CycleLog\n"
+        f"log = CycleLog({str(tmp_path / 'k.csv')!r}, ['cycle', 'x'], formats={{'cycle': '%d'}}, flush=0.05)\n"
+        "print(log.writer.pid, flush=True)\n"
+        "for k in range(3000):\n"
+        "    row = log.row(); row[0] = k; row[1] = 0.5 * k; log.commit()\n"
+        "print('committed', flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    writer = int(proc.stdout.readline())
+    assert writer != proc.pid
+    assert proc.stdout.readline().strip() == "committed"
+    os.kill(proc.pid, signal.SIGKILL)  # at once: the writer may not have written them yet
+    proc.wait(10)
+    t0 = time.time()
+    while Path(f"/proc/{writer}").exists() and time.time() - t0 < 20:
+        time.sleep(0.02)
+    d = read_log(tmp_path / "k.csv")
+    assert list(d.cycle) == list(range(3000))
+    np.testing.assert_array_equal(d.x.to_numpy(), 0.5 * np.arange(3000))
 
 
 def test_read_log_drops_a_cut_last_line(tmp_path):

@@ -18,6 +18,7 @@ from exowalk.hardware.backends import open_backend, reference_trajectory
 from exowalk.hardware.bus import MockBus
 from exowalk.hardware.log import read_log
 from exowalk.hardware.loop import RealtimeLoop, smoothstep
+from exowalk.hardware.realtime import VirtualClock
 from exowalk.joints import JOINTS, columns
 from synthetic import synthetic_trajectory
 
@@ -25,6 +26,7 @@ from synthetic import synthetic_trajectory
 RELAXED_TOML = """
 [hardware]
 max_consecutive_overruns = 100000
+hold_time = 0.2
 
 [hardware.safety]
 watchdog_periods = 100000.0
@@ -43,6 +45,7 @@ def _cfg(**hw):
     cfg.hardware.realtime = False
     cfg.hardware.start_ramp = 0.2
     cfg.hardware.stop_fade = 0.1
+    cfg.hardware.hold_time = 0.1
     cfg.hardware.max_consecutive_overruns = 100000  # the test machine is shared: no timing trips
     cfg.hardware.safety.watchdog_periods = 100000.0
     for k, v in hw.items():
@@ -50,11 +53,11 @@ def _cfg(**hw):
     return cfg
 
 
-def _run(tmp_path, cfg, duration=0.5, hook=None, bus=None, traj=None):
+def _run(tmp_path, cfg, duration=0.5, hook=None, bus=None, traj=None, clock=None):
     traj = traj or synthetic_trajectory(5.2)
     bus = bus or MockBus(cfg.hardware.period, q0=traj.q[0] - 0.02, inertia=0.1, damping=2.0)
     loop = RealtimeLoop(cfg.hardware, bus, PDController(cfg.control.pd), traj, tmp_path, duration=duration,
-                        install_signals=False, hook=hook)
+                        install_signals=False, hook=hook, clock=clock)
     res = loop.run()
     return res, read_log(tmp_path / "log.csv"), bus
 
@@ -66,22 +69,27 @@ def test_smoothstep_ends():
     assert s == pytest.approx(0.5) and ds == pytest.approx(1.875)
 
 
-def test_phases_ramp_gait_fade_done_and_the_log(tmp_path):
+def test_phases_ramp_gait_stopping_standing_fade_done_and_the_log(tmp_path):
     cfg = _cfg()
     traj = synthetic_trajectory(5.2)
-    res, d, bus = _run(tmp_path, cfg, duration=0.5, traj=traj)
+    res, d, bus = _run(tmp_path, cfg, duration=0.5, traj=traj, clock=VirtualClock())  # the loop's logic, not its timing
     assert res.safety == "ok" and res.stop_reason == "duration reached"
     assert (d.cycle.to_numpy() == np.arange(len(d))).all()
     for c in ["cycle", "wall_time", "t", "lateness_us", "compute_us", "phase", "safety", "trip"] + columns("tau"):
         assert c in d.columns
     phases = list(dict.fromkeys(d.phase))
-    assert phases == ["ramp", "gait", "fade", "done"]
+    assert phases == ["ramp", "gait", "stopping", "standing", "fade", "done"]
     # the ramp starts at the measured pose and ends on the gait's first pose
     ramp = d[d.phase == "ramp"]
     np.testing.assert_allclose(ramp[columns("qd")].iloc[0], traj.q[0] - 0.02, atol=1e-12)
     np.testing.assert_allclose(ramp[columns("dqd")].iloc[0], 0.0, atol=1e-12)
     g = d[d.phase == "gait"].iloc[0]
     np.testing.assert_allclose(g[columns("qd")].to_numpy(float), traj.sample(g.t_gait)[0], atol=1e-9)
+    # no DCM plan here: the joint-space stop ends on the gait's first pose, held for hold_time
+    stand = d[d.phase == "standing"]
+    np.testing.assert_allclose(stand[columns("qd")].to_numpy(), np.tile(traj.q[0], (len(stand), 1)), atol=1e-12)
+    assert (stand.t.iloc[-1] - stand.t.iloc[0]) == pytest.approx(cfg.hardware.hold_time, abs=2e-3)
+    assert res.timing["stop"]["planner"] == "joint"
     # the fade takes the torque to zero, and the drives end disabled
     done = d[d.phase == "done"]
     assert (done[columns("tau")].abs().to_numpy() == 0).all()
@@ -190,13 +198,19 @@ def test_run_rejects_bad_arguments_in_one_line(tmp_path):
     assert r.returncode == 2 and "--duration" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_sigterm_fades_and_exits_cleanly(tmp_path):
+def _tail(path, n=4096) -> bytes:
+    with open(path, "rb") as f:
+        f.seek(max(0, path.stat().st_size - n))
+        return f.read()
+
+
+def test_sigterm_stops_into_standing_and_exits_cleanly(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "exowalk", "run", "--backend", "mock", "--no-realtime",
                              "--no-estop-key", "--config", relaxed_config(tmp_path), "--out", str(tmp_path / "o")],
                             stderr=subprocess.PIPE, text=True)
     log = tmp_path / "o" / "log.csv"
     t0 = time.time()
-    while not (log.exists() and log.stat().st_size > 20000):
+    while not (log.exists() and b",gait," in _tail(log)):  # walking (the ramp would end standing)
         assert proc.poll() is None and time.time() - t0 < 60, proc.stderr.read()[-3000:]
         time.sleep(0.02)
     proc.send_signal(signal.SIGTERM)
@@ -205,7 +219,8 @@ def test_sigterm_fades_and_exits_cleanly(tmp_path):
     timing = json.loads((tmp_path / "o" / "timing.json").read_text())
     assert timing["stop_reason"] == "SIGTERM" and timing["safety"] == "ok"
     d = read_log(log)
-    assert d.phase.iloc[-1] == "done" and "fade" in set(d.phase)
+    assert d.phase.iloc[-1] == "done" and {"stopping", "standing", "fade"} <= set(d.phase)
+    assert timing["stop"]["planner"] == "dcm"
 
 
 def test_sim_backend_holds_its_period_for_two_seconds(tmp_path):
@@ -285,7 +300,7 @@ def test_a_controller_that_raises_is_a_safety_trip_not_a_crash(tmp_path):
 
 
 def test_realtime_says_what_was_not_permitted(monkeypatch):
-    import exowalk.hardware.loop as L
+    import exowalk.hardware.realtime as L
 
     def deny(*a, **k):
         raise PermissionError(1, "Operation not permitted")
@@ -305,11 +320,12 @@ def test_realtime_says_what_was_not_permitted(monkeypatch):
 def test_the_start_ramp_stretches_for_a_far_start_pose(tmp_path):
     cfg = _cfg(start_ramp=0.1)
     traj = synthetic_trajectory(5.2)
-    far = traj.q[0] - 0.5  # half a radian away on every joint
+    d = np.array([0.5, 0.5, 0.5, 0.5, -0.2, -0.2])
+    far = traj.q[0] + d  # half a radian away on hips and knees, inside the limits
     res = RealtimeLoop(cfg.hardware, MockBus(q0=far, inertia=0.1, damping=2.0), PDController(cfg.control.pd),
                        traj, tmp_path, duration=0.3, install_signals=False).run()
     v = np.array(cfg.hardware.safety.velocity_limit)
-    expect = max(0.1, float(np.max(1.875 * 0.5 / (0.5 * v))))
+    expect = max(0.1, float(np.max(1.875 * np.abs(d) / (0.5 * v))))
     assert res.timing["start_ramp_s"] == pytest.approx(expect)
     d = read_log(tmp_path / "log.csv")
     ramp = d[d.phase != "gait"]

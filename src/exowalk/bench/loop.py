@@ -105,6 +105,7 @@ def run(quick: bool = False) -> dict:
     cfg = ExowalkConfig()
     cfg.hardware.start_ramp = 0.5
     cfg.hardware.stop_fade = 0.2
+    cfg.hardware.hold_time = 0.0  # the figures are the walk's; the stop adds a few seconds
     seconds = 1.5 if quick else 10.0
     out: dict = {"loop_seconds_s": seconds}
     runs = [("loop_", "pd", False), ("loop_loaded_", "pd", True)]

@@ -20,7 +20,7 @@ def run(
         Optional[str], typer.Option("--backend", help="sim | mock | canopen | ethercat (default: hardware.backend, sim)")
     ] = None,
     duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Run this many seconds (ramp included), then fade out; default: until Ctrl-C.")
+        Optional[float], typer.Option("--duration", help="Walk this many seconds (start included), then stop into standing; default: until Ctrl-C.")
     ] = None,
     controller: Annotated[str, typer.Option("--controller", help="Controller name: " + ", ".join(controller_names()) + ".")] = "pd",
     config: ConfigOpt = None,
@@ -36,12 +36,15 @@ def run(
 
     Writes log.csv (one row per cycle), events.jsonl (safety trips) and timing.json
     (lateness percentiles, overruns, what real-time features were granted) into --out.
-    SIGINT/SIGTERM fade the torque out and stop; a second SIGINT or SIGUSR1 is an e-stop.
-    Exit status 0 after a normal stop, 3 when the run ended in a safety trip.
+    A normal stop (Ctrl-C once, SIGTERM, q, the end of --duration) finishes the current step,
+    walks a stopping step into standing and holds it for hardware.hold_time (a second request:
+    at once) before the torque fades; a second SIGINT, SIGUSR1 or space is an e-stop. A start
+    pose outside the joint limits is refused (exit 2). Exit status 0 after a normal stop, 3
+    when the run ended in a safety trip.
     """
     from exowalk.control.registry import make_controller
     from exowalk.errors import ExowalkError
-    from exowalk.hardware.backends import BACKENDS, open_backend, reference_trajectory, standing_pose
+    from exowalk.hardware.backends import BACKENDS, open_backend, standing_pose
     from exowalk.hardware.loop import RealtimeLoop
 
     if backend is not None and backend not in BACKENDS:
@@ -59,11 +62,12 @@ def run(
     if realtime is not None:
         cfg.hardware.realtime = realtime
     folder = out_dir(out)
-    traj, source = reference_trajectory(cfg)
+    traj, source, stops = _reference(cfg)
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
     try:
-        loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key)
+        loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
+                            stops=stops)
         res = loop.run()
     finally:
         bus.close()
@@ -74,7 +78,8 @@ def run(
     print(
         f"{res.cycles} cycles; lateness p50 {lat.get('p50', float('nan')):.1f} us, p99 {lat.get('p99', float('nan')):.1f} us, "
         f"p99.9 {lat.get('p999', float('nan')):.1f} us, max {lat.get('max', float('nan')):.1f} us; "
-        f"overruns {tm['overruns']}; safety {res.safety} ({res.trip}); {res.stop_reason}",
+        f"overruns {tm['overruns']}; safety {res.safety} ({res.trip}); {res.stop_reason}; "
+        f"ended {tm.get('final_phase', '?')}",
         file=sys.stderr,
     )
     for w in tm.get("warnings", []):
@@ -84,3 +89,17 @@ def run(
             print(f"exowalk: note: {k} {v}", file=sys.stderr)
     if res.safety != "ok":
         raise typer.Exit(3)
+
+
+def _reference(cfg):
+    """The planned gait, its source and its stopping steps (None without a DCM plan)."""
+    from exowalk.hardware.backends import reference_trajectory
+
+    try:
+        from exowalk.planning import plan_gait
+        from exowalk.planning.stopping import StopTable
+    except ImportError:
+        traj, source = reference_trajectory(cfg)
+        return traj, source, None
+    plan = plan_gait(cfg)
+    return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory)

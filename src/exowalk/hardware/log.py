@@ -1,34 +1,43 @@
-"""A per-cycle log that never blocks the loop and survives ``kill -9``.
+"""A per-cycle log that never blocks the loop, never takes the loop's GIL, and survives ``kill -9``.
 
 The loop writes each cycle's numbers into the next row of a preallocated ring buffer
-(``row()`` then ``commit()``: a few array stores, no allocation, no I/O, no lock). A writer
-thread drains the ring: it formats complete CSV lines and hands them to the kernel with one
-``os.write`` per batch on an ``O_APPEND`` file descriptor at least every ``flush`` seconds
-(20 ms by default, at most 50 ms). Data handed to the kernel survive the death of the process,
-so after ``kill -9`` the file holds every cycle up to at most ``flush`` + one batch's
-formatting before the kill. (A power cut is different: the writer also ``fsync``s once a
-second.) If the kill lands inside a write, the last line can be cut: :func:`read_log` drops
-a line without its newline; pandas' ``read_csv`` and MATLAB's ``readtable`` read the rest.
+(``row()`` then ``commit()``: a few array stores, no allocation, no I/O, no lock). The ring
+lives in a shared memory file (``/dev/shm``); a separate *process*
+(:mod:`exowalk.hardware.log_writer`) formats complete CSV lines from it and hands them to the
+kernel with one ``os.write`` per chunk on an ``O_APPEND`` file descriptor every ``flush``
+seconds (20 ms by default, at most 50 ms), and ``fsync``s once a second. The formatting runs
+under that process's own interpreter lock: the loop's process has no thread that could hold
+its GIL while the loop waits (the stall this replaced: docs/hardware.md, "The 34 ms stall").
 
-To keep the writer off the loop's critical path the loop *invites* it (``invite``) right
-after a cycle's work, with the time until its next deadline; the writer formats rows only
-inside that window and otherwise waits (with a timeout of ``flush``, so a stuck loop is
-still logged). If the ring is full the loop drops the row and counts it (``dropped``) rather
-than wait.
+Data handed to the kernel survive the death of the loop's process, and the writer process,
+re-parented when the loop's process dies, writes what is left in the ring before it exits:
+after ``kill -9`` the file holds every committed cycle. If the writer itself is killed inside a
+write the last line can be cut: :func:`read_log` drops a line without its newline; pandas'
+``read_csv`` and MATLAB's ``readtable`` read the rest.
+
+If the ring is full (the writer is ``capacity`` rows behind) the loop drops the row and
+counts it (``dropped``) rather than wait, unless ``lossless`` (faster-than-real-time runs on a
+virtual clock): then it waits for the writer. Should the writer process die, ``close`` formats
+the rest in-process.
 
 Text columns (phase, safety state, trip reason) are stored as integer codes and written as
-names; trip events also go, as JSON lines, to ``events.jsonl`` beside the CSV.
+names; events go, as JSON lines, to ``events.jsonl`` beside the CSV (written at once: they
+are rare).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import threading
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from exowalk.hardware import log_writer as W
 
 _FLOAT = "%.9g"
 
@@ -36,117 +45,107 @@ _FLOAT = "%.9g"
 class CycleLog:
     def __init__(self, path: str | Path, columns: list[str], *, formats: dict[str, str] | None = None,
                  names: dict[str, list[str]] | None = None, capacity: int = 8192, flush: float = 0.02,
-                 events_path: str | Path | None = None):
+                 events_path: str | Path | None = None, lossless: bool = False):
         if not 0 < flush <= 0.05:
             raise ValueError("flush must be in (0, 0.05] s")
         self.path = Path(path)
         self.columns = list(columns)
         self.index = {c: i for i, c in enumerate(self.columns)}
         formats = formats or {}
-        self._names = {self.index[c]: v for c, v in (names or {}).items()}
-        specs = []
-        for i, c in enumerate(self.columns):
-            specs.append("%s" if i in self._names else formats.get(c, _FLOAT))
-        self._fmt = ",".join(specs) + "\n"
+        name_cols = {self.index[c]: list(v) for c, v in (names or {}).items()}
+        specs = ["%s" if i in name_cols else formats.get(c, _FLOAT) for i, c in enumerate(self.columns)]
+        self._spec = {"fmt": ",".join(specs) + "\n", "names": {str(k): v for k, v in name_cols.items()}}
         self.capacity = int(capacity)
-        self.buf = np.zeros((self.capacity, len(self.columns)))
-        self.head = 0  # rows committed by the loop (only the loop writes it)
-        self.tail = 0  # rows written by the writer (only the writer writes it)
-        self.dropped = 0
         self.flush = float(flush)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
-        os.write(self._fd, (",".join(self.columns) + "\n").encode())
+        self.lossless = bool(lossless)
+        self.dropped = 0
+        self.head = 0  # rows committed by the loop (only the loop writes it)
+        fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+        os.write(fd, (",".join(self.columns) + "\n").encode())
+        os.close(fd)
+        shm = "/dev/shm" if os.path.isdir("/dev/shm") else None
+        fd, self._ring = tempfile.mkstemp(prefix="exowalk-log-", suffix=".ring", dir=shm)
+        os.close(fd)
+        self._hdr, self.buf, self._mm = W.open_ring(self._ring, self.capacity, len(self.columns), create=True)
         self._events_fd = None
         if events_path is not None:
             self._events_fd = os.open(events_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
-        self._events: list[dict] = []
-        self._events_written = 0
-        self._window_end = 0.0  # monotonic time until which the writer may work
-        self._wake = threading.Event()
-        self._stop = False
-        self._last_sync = time.monotonic()
-        self._thread = threading.Thread(target=self._run, name="exowalk-log", daemon=True)
-        self._thread.start()
+        self._closed = False
+        self.writer = subprocess.Popen(
+            [sys.executable, W.__file__, self._ring, str(self.path), str(self.capacity), str(len(self.columns)),
+             repr(self.flush), json.dumps(self._spec)],
+            stdin=subprocess.DEVNULL, close_fds=True, start_new_session=True)  # Ctrl-C is the loop's
+
+    @property
+    def tail(self) -> int:
+        """Rows the writer has written."""
+        return int(self._hdr[W.TAIL])
 
     # -- loop side (no allocation, no I/O) -------------------------------------------------
     def row(self) -> np.ndarray | None:
         """The next free row to fill, or None when the ring is full (the row is dropped)."""
-        if self.head - self.tail >= self.capacity:
-            self.dropped += 1
-            return None
+        hdr = self._hdr
+        if self.head - hdr[W.TAIL] >= self.capacity:
+            if not self.lossless:
+                self.dropped += 1
+                return None
+            while self.head - hdr[W.TAIL] >= self.capacity:
+                if self.writer.poll() is not None:  # no writer left: never wait forever
+                    self.dropped += 1
+                    return None
+                time.sleep(0.0005)
         return self.buf[self.head % self.capacity]
 
     def commit(self) -> None:
         self.head += 1
+        self._hdr[W.HEAD] = self.head
 
     def event(self, ev: dict) -> None:
-        """Record a trip or other event (rare: allocates)."""
-        self._events.append(ev)
+        """Record a trip or other event (rare: allocates, one write)."""
+        if self._events_fd is not None:
+            os.write(self._events_fd, (json.dumps(ev, default=float) + "\n").encode())
 
     def invite(self, window: float) -> None:
-        """Let the writer work for ``window`` seconds from now (the loop's idle time)."""
-        self._window_end = time.monotonic() + window
-        if self.head - self.tail > 0:
-            self._wake.set()
+        """Kept for callers of the thread-based log: the writer process needs no invitation."""
 
-    # -- writer ---------------------------------------------------------------------------
-    def _run(self) -> None:
-        last = time.monotonic()
-        while not self._stop:
-            self._wake.wait(self.flush)
-            self._wake.clear()
-            now = time.monotonic()
-            forced = now - last >= self.flush
-            if forced or now < self._window_end:
-                self._drain(respect_window=not forced)
-                last = time.monotonic()
-
-    def _format(self, i: int) -> str:
-        vals = self.buf[i % self.capacity].tolist()
-        for k, table in self._names.items():
-            c = int(vals[k])
-            vals[k] = table[c] if 0 <= c < len(table) else "none"
-        return self._fmt % tuple(vals)
-
-    def _drain(self, respect_window: bool = False) -> None:
-        head = self.head
-        lines = []
-        i = self.tail
-        while i < head:
-            if respect_window and time.monotonic() > self._window_end:
-                break
-            lines.append(self._format(i))
-            i += 1
-        if lines:
-            os.write(self._fd, "".join(lines).encode())
-            self.tail = i
-        if self._events_fd is not None and self._events_written < len(self._events):
-            new = self._events[self._events_written:]
-            os.write(self._events_fd, "".join(json.dumps(e) + "\n" for e in new).encode())
-            self._events_written += len(new)
-        now = time.monotonic()
-        if now - self._last_sync > 1.0:
-            os.fsync(self._fd)
-            self._last_sync = now
-
-    def close(self) -> None:
-        """Stop the writer and write everything left (call once, off the hot path)."""
-        if self._stop:
+    # -- end --------------------------------------------------------------------------------
+    def close(self, timeout: float = 30.0) -> None:
+        """Let the writer write everything and wait for it (call once, off the hot path)."""
+        if self._closed:
             return
-        self._stop = True
-        self._wake.set()
-        self._thread.join()
-        self._drain()
-        os.fsync(self._fd)
-        os.close(self._fd)
+        self._closed = True
+        self._hdr[W.CLOSED] = 1
+        try:
+            self.writer.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.writer.kill()
+            self.writer.wait()
+        tail = int(self._hdr[W.TAIL])
+        if tail < self.head:  # the writer died: format the rest here
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+            W.write_rows(fd, self.buf, self.capacity, max(tail, self.head - self.capacity), self.head,
+                         W.formatter(self._spec))
+            os.fsync(fd)
+            os.close(fd)
         if self._events_fd is not None:
             os.close(self._events_fd)
+        try:
+            os.unlink(self._ring)
+        except OSError:
+            pass
 
     def __enter__(self) -> "CycleLog":
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def __del__(self):
+        try:
+            if not self._closed:
+                self.close(timeout=5.0)
+        except Exception:
+            pass
 
 
 def read_log(path: str | Path):
