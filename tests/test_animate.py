@@ -7,7 +7,13 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from exowalk.analysis.animation import StickFigure, animate, build_scene, frame_times, project
+from exowalk.analysis.animation import (
+    StickFigure,
+    animate,
+    build_scene,
+    frame_times,
+    project,
+)
 from exowalk.cli import main
 from exowalk.config import ExowalkConfig
 from exowalk.planning import plan_gait, write_plan

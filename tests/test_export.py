@@ -10,10 +10,10 @@ import pytest
 pytest.importorskip("mcap_ros2")
 pytest.importorskip("rosbags")
 
-from exowalk.cli import main  # noqa: E402
-from exowalk.joints import JOINTS  # noqa: E402
-from exowalk.planning import plan_gait, write_plan  # noqa: E402
-from exowalk.config import ExowalkConfig  # noqa: E402
+from exowalk.cli import main
+from exowalk.config import ExowalkConfig
+from exowalk.joints import JOINTS
+from exowalk.planning import plan_gait, write_plan
 
 EVENTS = [{"cycle": 113, "t": 0.113, "reason": "tracking_error", "joint": "lhr", "value": 0.0005041,
            "limit": 0.0005, "state": "damping"},

@@ -75,7 +75,7 @@ def test_any_values_format_as_pandas_does(f, i, b, tmp_path_factory):
 
 def test_block_formatting_matches_per_value_percent():
     x = np.array([0.0, -0.0, 1e-5, 123456789012.0, 1 / 3, -2.5e-310, 7.0])
-    assert format_rows([x], 0, len(x)) == "".join("%.10g\n" % v for v in x)
+    assert format_rows([x], 0, len(x)) == "".join("%.10g\n" % v for v in x)  # noqa: UP031 - the contract is %
 
 
 def test_cli_log_format_parquet_draws_the_figures_from_it(tmp_path, capsys):

@@ -385,7 +385,7 @@ def _gl_backend(default):
             else:
                 continue
             return GLContext
-        except Exception:  # noqa: BLE001 - this backend's library is not installed
+        except Exception:  # noqa: BLE001, S112 - this backend's library is not installed
             continue
     return default
 
@@ -430,7 +430,7 @@ def animate(folder: str | Path, out: str | Path, cfg=None, fps: float = 15.0, sp
             from PIL import Image
 
             frames = [Image.fromarray(view.draw(k)).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for k in range(n)]
-            frames[0].save(out, save_all=True, append_images=frames[1:], duration=max(20, int(round(1000 / fps))),
+            frames[0].save(out, save_all=True, append_images=frames[1:], duration=max(20, round(1000 / fps)),
                            loop=0, optimize=False)
         else:
             first = view.draw(0)

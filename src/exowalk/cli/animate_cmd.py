@@ -4,7 +4,7 @@ headless (:mod:`exowalk.analysis.animation`)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -27,8 +27,8 @@ def animate(
     out: Annotated[Path, typer.Option("--out", help="walk.gif (Pillow) or walk.mp4 (needs ffmpeg).")],
     fps: Annotated[float, typer.Option("--fps", help="Frames per second of the animation.")] = 15.0,
     speed: Annotated[float, typer.Option("--speed", help="Playback speed (2 = twice real time).")] = 1.0,
-    start: Annotated[Optional[float], typer.Option("--start", help="First second to show.", show_default=False)] = None,
-    end: Annotated[Optional[float], typer.Option("--end", help="Last second to show.", show_default=False)] = None,
+    start: Annotated[float | None, typer.Option("--start", help="First second to show.", show_default=False)] = None,
+    end: Annotated[float | None, typer.Option("--end", help="Last second to show.", show_default=False)] = None,
     renderer: Annotated[str, typer.Option("--renderer", help="auto (MuJoCo offscreen if OpenGL works, else matplotlib), mujoco or matplotlib.")] = "auto",
     size: Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT in pixels.")] = "480x360",
     config: ConfigOpt = None,

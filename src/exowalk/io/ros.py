@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -118,7 +118,7 @@ def load_folder(folder: str | Path) -> Recording:
 
 
 def _ns(t: float) -> int:
-    return int(round(t * 1e9))
+    return round(t * 1e9)
 
 
 def messages(rec: Recording, typestore) -> Iterator[tuple[str, int, object]]:

@@ -12,9 +12,10 @@ columns as Parquet (pyarrow, float64 exactly, no rounding). :func:`read_log` rea
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping, Sequence
 from itertools import chain
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -38,7 +39,7 @@ def _format_slow(cols: Sequence[np.ndarray], specs: Sequence[str], lo: int, hi: 
         vals = []
         for c, s in zip(cols, specs):
             v = c[r].item()
-            vals.append("" if (isinstance(v, float) and v != v) else s % v)
+            vals.append("" if (isinstance(v, float) and math.isnan(v)) else s % v)
         lines.append(",".join(vals))
     return "\n".join(lines) + "\n"
 
@@ -72,8 +73,7 @@ def write_csv(cols: Mapping[str, np.ndarray], path: str | Path) -> Path:
     specs = [_spec(a) for a in arrays]
     with open(path, "w", newline="") as f:
         f.write(",".join(names) + "\n")
-        for lo in range(0, n, _BLOCK):
-            f.write(format_rows(arrays, lo, min(n, lo + _BLOCK), specs))
+        f.writelines(format_rows(arrays, lo, min(n, lo + _BLOCK), specs) for lo in range(0, n, _BLOCK))
     return path
 
 
