@@ -221,9 +221,10 @@ def _toy_run(ctrl, cycles, log=None):
 
 
 def _toy_arc(variant="arc"):
-    from exowalk.config import ExowalkConfig
+    from exowalk.config import config_from_dict
 
-    return make_controller(variant, ExowalkConfig(), _toy_trajectory())
+    # the paper's literal design (the toy plant is on the paper's inertia scale)
+    return make_controller(variant, config_from_dict({"control": {"arc": {"design": "paper"}}}), _toy_trajectory())
 
 
 def test_arc_learns_periodic_disturbance_and_beats_pd():

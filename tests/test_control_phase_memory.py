@@ -18,6 +18,8 @@ from exowalk.control.registry import make_controller, names
 from exowalk.errors import ExowalkError
 from exowalk.planning.trajectory import JointTrajectory, Reference, SpeedSchedule, gait_phase
 
+PAPER = config_from_dict({"control": {"arc": {"design": "paper"}}})  # the paper's literal design
+
 N = 6
 DT = 0.001
 
@@ -188,12 +190,12 @@ def test_no_nan_torque_with_any_phase(q, t, phase):
 
 def test_config_and_variants():
     assert {"arc-phase", "arc-rlc-phase"} <= set(names())
-    cfg = ExowalkConfig()
+    cfg = PAPER
     tr = _sine_trajectory(0.5)
     c = make_controller("arc-phase", cfg, tr)
     assert c.memory_kind == "phase" and c.memory.bins == 500
     assert make_controller("arc", cfg, tr).memory_kind == "time"
-    cfg2 = config_from_dict({"control": {"arc": {"memory": "phase", "phase_bins": 64}}})
+    cfg2 = config_from_dict({"control": {"arc": {"design": "paper", "memory": "phase", "phase_bins": 64}}})
     assert make_controller("arc-rlc", cfg2, tr).memory.bins == 64
     for data, field in [({"control": {"arc": {"memory": "tick"}}}, "control.arc.memory"),
                         ({"control": {"arc": {"phase_bins": 1}}}, "control.arc.phase_bins")]:
@@ -251,7 +253,7 @@ def speed_change_run(ctrl, k):
 
 @pytest.mark.parametrize("k", [1.25, 0.8])  # walking slower (the brief's case), faster
 def test_phase_memory_survives_a_change_of_walking_speed(k):
-    cfg = ExowalkConfig()
+    cfg = PAPER
     tr = _sine_trajectory(T1)
     t_before, t_after, t_tau, t_phi = speed_change_run(make_controller("arc", cfg, tr), k)
     p_before, p_after, p_tau, p_phi = speed_change_run(make_controller("arc-phase", cfg, tr), k)
@@ -273,7 +275,7 @@ def test_simulate_follows_a_speed_schedule():
 
     tr = _sine_trajectory(0.3, start=0.05)
     sched = SpeedSchedule(tr, 1.25, 2)
-    cfg = ExowalkConfig()
+    cfg = PAPER
     log = simulate(cfg, make_controller("arc-phase", cfg, tr), sched, duration=1.2)
     for k in (0, 400, 649, 650, 651, 1199):  # t_switch = 0.65 s
         q, dq, _ = sched.sample(log.t[k])

@@ -34,8 +34,9 @@ def test_scaled_pd_is_scale_times_pd(q, dq, scale):
 
 
 def test_arc_limit_in_controller_units():
-    base = make_controller("arc", ExowalkConfig(), TRAJ)
-    scaled = make_controller("arc", config_from_dict({"control": {"output_scale": 128.0}}), TRAJ)
+    paper = {"design": "paper"}  # the units experiment is about the paper's gains
+    base = make_controller("arc", config_from_dict({"control": {"arc": paper}}), TRAJ)
+    scaled = make_controller("arc", config_from_dict({"control": {"output_scale": 128.0, "arc": paper}}), TRAJ)
     lim = plant_torque_limit(ExowalkConfig())
     q = np.full(6, 1.0)  # far from the reference: the feedback saturates
     ref = Reference()

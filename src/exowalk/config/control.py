@@ -37,6 +37,84 @@ def _finite_positive(name: str, v: float) -> float:
     return float(v)
 
 
+def _six_or_none(name: str, v: list[float] | None) -> list[float] | None:
+    return None if v is None else _six_positive(name, v)
+
+
+class ModelDesignConfig(StrictModel):
+    """The rules of ``control.arc.design = "model"`` (docs/tuning.md): gains derived from the
+    controller's own model of the plant (``control.nominal``), not from the paper's numbers.
+
+    Each derived gain can be fixed by hand with the override of the same name (six values,
+    joint order); ``exowalk tune --out FILE`` writes every derived value as such an override.
+    """
+
+    bandwidth_hz: PositiveFloat = Field(
+        1.0, description="target closed-loop natural frequency f_n of the feedback [Hz] (lowered "
+        "per joint where the torque or noise rule binds)")
+    damping_ratio: float = Field(0.7, ge=0.5, le=2.0, description="closed-loop damping ratio zeta")
+    error_budget_deg: PositiveFloat = Field(
+        5.0, description="tracking error at which the feedback may use feedback_share of the drive's "
+        "limit [deg] (the torque rule)")
+    feedback_share: float = Field(0.5, gt=0.0, le=1.0, description="share of the drive's limit the "
+                                  "feedback may use at the error budget")
+    noise_share: float = Field(0.02, gt=0.0, le=1.0, description="share of the drive's limit the "
+                               "damping may spend on velocity noise (the noise rule)")
+    velocity_noise: PositiveFloat | None = Field(
+        None, description="RMS of the measured joint-velocity noise [rad/s]; default: one encoder "
+        "quantum per tick, q_res / (dt sqrt 6), from plant.drive")
+    learn_cycles: PositiveInt = Field(4, le=1000, description="cycles in which the repetitive law "
+                                      "reduces a repeating error by learn_reduction")
+    learn_reduction: float = Field(0.01, gt=0.0, lt=1.0, description="factor of that reduction")
+    learn_energy: float = Field(0.999, gt=0.5, lt=1.0, description="share of the repeating error's "
+                                "energy the Q filter passes: sets its cut-off")
+    robust_inertia_ratio: float = Field(2.0, ge=1.0, le=100.0, description="the learning law must "
+                                        "converge for a true inertia in [M_d / r, r M_d]")
+    phi_share: float = Field(0.9, gt=0.0, le=1.0, description="bound of the learned torque "
+                             "|phi_hat| as a share of the drive's limit")
+    observer_ratio: float = Field(0.5, gt=0.0, le=1.4, description="observer bandwidth K_d / M_d "
+                                  "as a share of the loop's omega_n (Routh: < 2 zeta)")
+    transfer: float = Field(1.0, ge=0.0, le=1.0, description="share of the observer's output "
+                            "moved into the repetitive memory each cycle (Q2 -> Q1)")
+    rbf_init: Literal["model", "zero"] = Field(
+        "model", description="initial RBF weights: least-squares fit of the nominal model's H along "
+        "the plan, or zero")
+    rbf_input: Literal["reference", "measured"] = Field(
+        "reference", description="RBF input x: the desired state [q_d, dq_d, ddq_d] (the network is a "
+        "feedforward of H along the plan) or the paper's [q_d, dq, ddq] with measured dq and filtered ddq")
+    rbf_width: PositiveFloat | None = Field(
+        None, le=100.0, description="Gaussian width in units of the mean spacing of neighbouring centres "
+        "(normalised inputs); default: the width of least hold-out error of the model fit")
+    rbf_rate_ratio: float = Field(0.1, ge=0.0, le=10.0, description="RBF adaptation bandwidth as "
+                                  "a share of the observer's")
+    # overrides (None: derived by the rules)
+    Lambda: list[float] | None = Field(None, description="override of Lambda [1/s]")
+    K: list[float] | None = Field(None, description="override of alpha^-1 kappa [N m s/rad]")
+    Gamma: list[float] | None = Field(None, description="override of Gamma")
+    K_d: list[float] | None = Field(None, description="override of the observer gain K_d [kg m^2/s]")
+    phi_bound: list[float] | None = Field(None, description="override of |phi_hat| bound [N m]")
+    q_cutoff_hz: list[float] | None = Field(None, description="override of the Q filter's -3 dB "
+                                            "frequency [Hz]")
+    lead_s: list[float] | None = Field(None, description="override of the learning lead [s]")
+
+    @field_validator("Lambda", "K", "Gamma", "K_d", "phi_bound", "q_cutoff_hz", "lead_s")
+    @classmethod
+    def _check_overrides(cls, v: list[float] | None, info) -> list[float] | None:
+        return _six_or_none(info.field_name, v)
+
+
+class NominalConfig(StrictModel):
+    """What the controller's own model is built from (model-based designs, ``pd-ff``).
+
+    ``None`` takes the plant's value: by default the controller knows the plant. Set them to
+    state that the model is wrong (e.g. a 73 kg model on a 95 kg wearer)."""
+
+    body_mass: PositiveFloat | None = Field(None, description="wearer mass of the model [kg] (default body.mass)")
+    body_height: PositiveFloat | None = Field(None, description="wearer height of the model [m] (default body.height)")
+    mass_scale: float = Field(1.0, gt=0.0, le=10.0, description="multiplies every exoskeleton link mass "
+                              "(and inertia) of the model")
+
+
 class ARCConfig(StrictModel):
     """Adaptive repetitive controller (Sections III-B to III-D, gains of Section IV-A).
 
@@ -45,6 +123,9 @@ class ARCConfig(StrictModel):
     tau = tau1 + tau2 - Q2_hat (56), clipped to +-torque_limit.
     """
 
+    design: Literal["paper", "model"] = Field(
+        "model", description="paper: the paper's gains below, literally (the reproduction); model: "
+        "gains derived from the controller's model by the rules of control.arc.model (docs/tuning.md)")
     Lambda: list[float] = Field(default_factory=lambda: [420.0, 500.0, 420.0, 550.0, 400.0, 400.0],
                                 json_schema_extra=each(gt=0.0))
     kappa: list[float] = Field(default_factory=lambda: [0.05, 0.02, 0.05, 0.02, 0.1, 0.1],
@@ -80,6 +161,7 @@ class ARCConfig(StrictModel):
     phase_bins: int | None = Field(
         None, ge=2, description="bins of the phase memory per gait cycle (>= 2); default round(T / dt)"
     )
+    model: ModelDesignConfig = Field(default_factory=ModelDesignConfig)
 
     @field_validator("phase_bins")
     @classmethod
@@ -127,3 +209,4 @@ class ControlConfig(StrictModel):
     )
     pd: PDConfig = Field(default_factory=PDConfig)
     arc: ARCConfig = Field(default_factory=ARCConfig)
+    nominal: NominalConfig = Field(default_factory=NominalConfig)

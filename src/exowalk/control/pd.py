@@ -11,10 +11,13 @@ tick); ``tests/test_pd.py`` checks it against the closed form.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from exowalk.config.control import PDConfig
+from exowalk.errors import ExowalkError
 from exowalk.reference import Reference
 
 ABSURD = 1e6  # rad or rad/s: no encoder reads this
@@ -61,3 +64,56 @@ class PDController:
 
     def signals(self) -> dict[str, np.ndarray]:
         return {"input_fault": self._fault}
+
+
+@njit(cache=True)
+def _ff_index(t: float, phase: float, dt: float, k0: int, ticks: int, n_rows: int) -> int:
+    """Row of the feedforward table: by gait phase in the periodic part, by time before it."""
+    if phase >= 0.0 and phase < 1.0:
+        k = k0 + int(math.floor(phase * ticks + 0.5))
+    else:
+        k = int(math.floor(t / dt + 0.5)) if t >= 0.0 else 0
+    if k >= n_rows:
+        k = n_rows - 1
+    return k
+
+
+class PDFFController:
+    """PD + inverse-dynamics feedforward of the nominal model along the reference (``pd-ff``).
+
+    ``tau = -K_cp e - K_cd de + tau_ID(q_d, dq_d, ddq_d)``, with tau_ID (Pinocchio RNEA of the
+    controller's model, ``control.nominal``, plus the drive's viscous friction) tabulated before
+    the run over the initial step and one cycle (``tau_ff`` rows at ``dt``): the controller
+    imports no model. The periodic part is read by the reference's gait phase, the initial part
+    by time. A bad measurement gives zero torque and ``input_fault``, as for PD."""
+
+    name = "pd-ff"
+
+    def __init__(self, cfg: PDConfig, *, tau_ff: np.ndarray, dt: float, periodic_start: float, period: float):
+        self.K_cp = np.array(cfg.K_cp, dtype=np.float64)
+        self.K_cd = np.array(cfg.K_cd, dtype=np.float64)
+        self.tau_ff = np.ascontiguousarray(tau_ff, dtype=np.float64)
+        if self.tau_ff.ndim != 2 or self.tau_ff.shape[1] != self.K_cp.size or not np.isfinite(self.tau_ff).all():
+            raise ExowalkError("pd-ff", "the feedforward table must be finite, one column per joint")
+        self.dt = float(dt)
+        self.k0 = int(round(periodic_start / dt))
+        self.ticks = int(round(period / dt))
+        self._tau = np.zeros(self.K_cp.size)
+        self._ff = np.zeros(self.K_cp.size)
+        self._fault = np.zeros(1)
+
+    def reset(self) -> None:
+        self._tau[:] = 0.0
+        self._fault[0] = 0.0
+
+    def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
+        ok = pd_kernel(q, dq, ref.q, ref.dq, self.K_cp, self.K_cd, self._tau)
+        self._fault[0] = 0.0 if ok else 1.0
+        if ok:
+            k = _ff_index(float(t), float(ref.phase), self.dt, self.k0, self.ticks, self.tau_ff.shape[0])
+            self._ff[:] = self.tau_ff[k]
+            self._tau += self._ff
+        return self._tau
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"input_fault": self._fault, "ff": self._ff}

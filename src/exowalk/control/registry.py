@@ -72,6 +72,30 @@ def _pd(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
     return PDController(cfg.control.pd)
 
 
+def _pd_matched(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    """PD with the stiffness K Lambda and damping K of the model design's feedback."""
+    from exowalk.config.control import PDConfig
+    from exowalk.control.model_build import model_design
+    from exowalk.control.pd import PDController
+
+    d = model_design(cfg, trajectory).design
+    ctrl = PDController(PDConfig(K_cp=(d.K * d.Lambda).tolist(), K_cd=d.K.tolist()))
+    ctrl.name = "pd-matched"
+    return ctrl
+
+
+def _pd_ff(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    """``pd-matched`` + the nominal model's inverse dynamics along the reference."""
+    from exowalk.config.control import PDConfig
+    from exowalk.control.model_build import model_design
+    from exowalk.control.pd import PDFFController
+
+    b = model_design(cfg, trajectory)
+    d = b.design
+    return PDFFController(PDConfig(K_cp=(d.K * d.Lambda).tolist(), K_cd=d.K.tolist()), tau_ff=b.tau_id,
+                          dt=b.dt, periodic_start=b.periodic_start, period=b.period)
+
+
 _BUILTIN_LOADED = False
 
 
@@ -82,8 +106,18 @@ def _load_builtin() -> None:
         return
     _BUILTIN_LOADED = True
     register("pd", _pd)
+    register("pd-matched", _pd_matched)
+    register("pd-ff", _pd_ff)
     # Adaptive repetitive variants (exowalk.control.arc, built by exowalk.control.variants).
     from exowalk.control.variants import VARIANTS, make_arc_variant
 
     for _name in VARIANTS:
         register(_name, lambda cfg, tr, _n=_name: make_arc_variant(_n, cfg, tr))
+    # the paper's literal design by name, whatever control.arc.design says (exowalk compare)
+    register("arc-paper", lambda cfg, tr: _renamed(make_arc_variant("arc", cfg, tr, design="paper"), "arc-paper"))
+    register("arc-model", lambda cfg, tr: _renamed(make_arc_variant("arc", cfg, tr, design="model"), "arc-model"))
+
+
+def _renamed(ctrl: Controller, name: str) -> Controller:
+    ctrl.name = name
+    return ctrl

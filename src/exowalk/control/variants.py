@@ -54,12 +54,21 @@ def plant_torque_limit(cfg) -> np.ndarray | None:
     return np.full(6, float(lim))
 
 
-def make_arc_variant(name: str, cfg, trajectory):
-    """Build the variant ``name`` for the config ``cfg`` and the planned ``trajectory``."""
+def make_arc_variant(name: str, cfg, trajectory, design: str | None = None):
+    """Build the variant ``name`` for the config ``cfg`` and the planned ``trajectory``.
+
+    ``design`` (default ``cfg.control.arc.design``): ``"paper"``, the paper's gains literally
+    (``control/arc.py``); ``"model"``, the gains derived from the controller's model
+    (``control/arc_model.py``, ``control/model_build.py``, docs/tuning.md)."""
+    arc = cfg.control.arc
+    design = arc.design if design is None else design
+    if design == "model":
+        from exowalk.control.model_build import make_model_arc
+
+        return make_model_arc(cfg, trajectory, name=name, **VARIANTS[name])
     from exowalk.control.arc import ARCController
     from exowalk.control.rbf import centres_on_cycle
 
-    arc = cfg.control.arc
     lim = arc.torque_limit if arc.torque_limit is not None else plant_torque_limit(cfg)
     if arc.torque_limit is None and lim is not None:
         lim = lim / cfg.control.output_scale  # the drive's limit in controller units
