@@ -59,7 +59,8 @@ def test_speed_and_fps_set_the_frames_of_a_ground_log(plan_dir, tmp_path):
     n = 1500
     cols = {"t": tr.t[:n]} | {c: tr[c][:n] for c in tr.columns if c.startswith("q_")}
     cols |= {c: pl[c][:n] for c in ("pelvis_x", "pelvis_y", "pelvis_z")}
-    cols |= {"grf_l_z": np.full(n, 300.0), "grf_r_z": np.linspace(0, 500, n), "cop_x": pl.zmp_x[:n], "cop_y": pl.zmp_y[:n]}
+    cols |= {"grf_l_z": np.full(n, 300.0), "grf_r_z": np.linspace(0, 500, n),
+             "cop_x": pl.zmp_x[:n], "cop_y": pl.zmp_y[:n]}
     log = tmp_path / "run"
     log.mkdir()
     pd.DataFrame(cols).to_csv(log / "log.csv", index=False)

@@ -35,6 +35,7 @@ import shutil
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -120,7 +121,8 @@ def build_scene(folder: str | Path, cfg=None, fps: float = 15.0, speed: float = 
         pl = tr
         t = tr["t"].to_numpy(dtype=float)
     else:
-        raise ExowalkError("DIR", f"{d} holds neither a plan (trajectory.csv + plan.csv) nor a log (log.csv / log.parquet)")
+        raise ExowalkError("DIR", f"{d} holds neither a plan (trajectory.csv + plan.csv) "
+                                  "nor a log (log.csv / log.parquet)")
     if len(t) < 2:
         raise ExowalkError("DIR", f"{d}: fewer than two rows")
     t0 = t[0] if start is None else max(t[0], start)
@@ -131,7 +133,8 @@ def build_scene(folder: str | Path, cfg=None, fps: float = 15.0, speed: float = 
     rows = _rows(t, times)
     q = _cols(tr, "q")[rows]
     wm = walking_model(cfg)
-    model, data = wm.model, pin.Data(wm.model)
+    model: Any = wm.model
+    data = pin.Data(model)
     desc = wm.description
     pel = _xyz(pl, "pelvis", rows)
     if pel is None:  # suspended plant: the pelvis hangs where the model puts it
@@ -168,10 +171,10 @@ def build_scene(folder: str | Path, cfg=None, fps: float = 15.0, speed: float = 
         grf = np.full((F, 2, 3), np.nan)
         source = "plan"
     else:
-        g = desc.gravity
+        grav = desc.gravity
         dt = np.gradient(times) if F > 1 else np.ones(1)
         dcom = np.gradient(com, axis=0) / dt[:, None] if F > 2 else np.zeros_like(com)
-        omega = np.sqrt(g / np.maximum(com[:, 2], 1e-3))
+        omega = np.sqrt(grav / np.maximum(com[:, 2], 1e-3))
         dcm = com + dcom / omega[:, None]
         dcm[:, 2] = 0.0
         zmp = np.full((F, 3), np.nan)
@@ -214,7 +217,7 @@ class StickFigure:
         self.s, self.azim, self.elev = scene, azim, elev
         dpi = 80
         self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
-        FigureCanvasAgg(self.fig)
+        self.canvas = FigureCanvasAgg(self.fig)
         self.ax = ax = self.fig.add_axes((0, 0, 1, 1))
         ax.set_aspect("equal")
         ax.set_axis_off()
@@ -268,8 +271,8 @@ class StickFigure:
         self.ax.set_xlim(c[0] - half_w, c[0] + half_w)
         self.ax.set_ylim(c[1] - half_h, c[1] + half_h)
         self.text.set_text(f"{s.title}   t = {s.t[k]:.2f} s")
-        self.fig.canvas.draw()
-        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+        self.canvas.draw()
+        return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
         pass
@@ -284,7 +287,8 @@ def view_model(cfg, width: int = 640, height: int = 480):
 
     xml = walking_mjcf(cfg)
     xml = xml.replace("<worldbody>", '<worldbody>\n    <light pos="0 0 4" dir="0 0 -1" directional="true"/>\n'
-                      '    <geom name="floor" type="plane" size="50 50 0.1" rgba="0.85 0.85 0.85 1" contype="0" conaffinity="0"/>', 1)
+                      '    <geom name="floor" type="plane" size="50 50 0.1" rgba="0.85 0.85 0.85 1" '
+                      'contype="0" conaffinity="0"/>', 1)
     vis = (f'<global offwidth="{max(width, 640)}" offheight="{max(height, 480)}"/>'
            '<headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6" specular="0.1 0.1 0.1"/>')
     xml = xml.replace("<visual>", "<visual>" + vis, 1) if "<visual>" in xml else \
@@ -414,6 +418,7 @@ def animate(folder: str | Path, out: str | Path, cfg=None, fps: float = 15.0, sp
     cfg = cfg or ExowalkConfig()
     scene = build_scene(folder, cfg, fps=fps, speed=speed, start=start, end=end)
     used = "mujoco" if renderer in ("auto", "mujoco") else "matplotlib"
+    view: MujocoView | StickFigure
     if used == "mujoco":
         try:
             view = MujocoView(scene, cfg, width, height, azim, elev)
@@ -429,7 +434,8 @@ def animate(folder: str | Path, out: str | Path, cfg=None, fps: float = 15.0, sp
         if kind == "gif":
             from PIL import Image
 
-            frames = [Image.fromarray(view.draw(k)).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for k in range(n)]
+            frames = [Image.fromarray(view.draw(k)).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+                      for k in range(n)]
             frames[0].save(out, save_all=True, append_images=frames[1:], duration=max(20, round(1000 / fps)),
                            loop=0, optimize=False)
         else:
@@ -438,6 +444,7 @@ def animate(folder: str | Path, out: str | Path, cfg=None, fps: float = 15.0, sp
             cmd = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
                    "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", str(out)]
             proc = subprocess.Popen(cmd, stdin=subprocess.PIPE)
+            assert proc.stdin is not None
             proc.stdin.write(first.tobytes())
             for k in range(1, n):
                 proc.stdin.write(view.draw(k).tobytes())

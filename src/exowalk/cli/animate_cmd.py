@@ -23,13 +23,15 @@ def parse_size(size: str) -> tuple[int, int]:
 
 @app.command("animate")
 def animate(
-    folder: Annotated[Path, typer.Argument(help="A plan folder (trajectory.csv, plan.csv, plan.json) or a simulate log folder.")],
+    folder: Annotated[Path, typer.Argument(
+        help="A plan folder (trajectory.csv, plan.csv, plan.json) or a simulate log folder.")],
     out: Annotated[Path, typer.Option("--out", help="walk.gif (Pillow) or walk.mp4 (needs ffmpeg).")],
     fps: Annotated[float, typer.Option("--fps", help="Frames per second of the animation.")] = 15.0,
     speed: Annotated[float, typer.Option("--speed", help="Playback speed (2 = twice real time).")] = 1.0,
     start: Annotated[float | None, typer.Option("--start", help="First second to show.", show_default=False)] = None,
     end: Annotated[float | None, typer.Option("--end", help="Last second to show.", show_default=False)] = None,
-    renderer: Annotated[str, typer.Option("--renderer", help="auto (MuJoCo offscreen if OpenGL works, else matplotlib), mujoco or matplotlib.")] = "auto",
+    renderer: Annotated[str, typer.Option(
+        "--renderer", help="auto (MuJoCo offscreen if OpenGL works, else matplotlib), mujoco or matplotlib.")] = "auto",
     size: Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT in pixels.")] = "480x360",
     config: ConfigOpt = None,
 ) -> None:
@@ -49,7 +51,8 @@ def animate(
 
         plan = pd.read_csv(folder / "plan.csv")
         k = int(s.rows[0])
-        want = plan[["lankle_x", "lankle_y", "lankle_z", "rankle_x", "rankle_y", "rankle_z"]].to_numpy()[k].reshape(2, 3)
+        cols = ["lankle_x", "lankle_y", "lankle_z", "rankle_x", "rankle_y", "rankle_z"]
+        want = plan[cols].to_numpy()[k].reshape(2, 3)
         gap = float(np.abs(s.ankles[0] - want).max())
         if gap > 1e-3:
             typer.echo(f"warning: the model's ankles sit {gap * 1e3:.1f} mm from plan.csv's; "

@@ -15,7 +15,8 @@ from exowalk.cli.app import app
 def export(
     folder: Annotated[Path, typer.Argument(help="A simulate/run folder (log.csv or log.parquet) or a plan folder.")],
     out: Annotated[Path, typer.Option("--out", help="File (mcap) or folder (rosbag2) to write.")],
-    fmt: Annotated[str, typer.Option("--format", help="mcap (one file, Foxglove) or rosbag2 (a bag folder, sqlite3).")] = "mcap",
+    fmt: Annotated[str, typer.Option(
+        "--format", help="mcap (one file, Foxglove) or rosbag2 (a bag folder, sqlite3).")] = "mcap",
 ) -> None:
     """Write the log, the plan and the safety events of DIR as ROS 2 messages."""
     from exowalk.io.ros import export as write

@@ -124,7 +124,8 @@ def _ns(t: float) -> int:
 def messages(rec: Recording, typestore) -> Iterator[tuple[str, int, object]]:
     """(topic, log time [ns], rosbags message) in time order per topic."""
     T = typestore.types
-    Header, Time, Duration = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"], T["builtin_interfaces/msg/Duration"]
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    Duration = T["builtin_interfaces/msg/Duration"]
     JointState = T["sensor_msgs/msg/JointState"]
     empty = np.zeros(0)
 
@@ -154,7 +155,8 @@ def messages(rec: Recording, typestore) -> Iterator[tuple[str, int, object]]:
                                         position=bq[k] if bq is not None else empty,
                                         velocity=bv[k] if bv is not None else empty,
                                         effort=be[k] if be is not None else empty)
-    DA, DS, KV = T["diagnostic_msgs/msg/DiagnosticArray"], T["diagnostic_msgs/msg/DiagnosticStatus"], T["diagnostic_msgs/msg/KeyValue"]
+    DA, DS = T["diagnostic_msgs/msg/DiagnosticArray"], T["diagnostic_msgs/msg/DiagnosticStatus"]
+    KV = T["diagnostic_msgs/msg/KeyValue"]
     for ev in rec.events:
         t = ev.get("wall_time", ev.get("t", 0.0))
         ns = _ns(float(t))
@@ -182,13 +184,13 @@ def export(folder: str | Path, out: str | Path, fmt: str) -> dict[str, int]:
     counts: dict[str, int] = {}
     if fmt == "mcap":
         try:
-            from mcap.writer import Writer
+            from mcap.writer import Writer as McapWriter
         except ImportError as err:  # pragma: no cover
             raise ExowalkError("--format", "mcap needs the ROS extra: pip install 'exowalk[ros]'") from err
         out.parent.mkdir(parents=True, exist_ok=True)
         part = out.with_name(out.name + ".part")  # renamed when complete: no half file under out's name
         with open(part, "wb") as f:
-            w = Writer(f)
+            w = McapWriter(f)
             w.start(profile="ros2", library="exowalk")
             schemas, channels = {}, {}
             for topic, ns, msg in messages(rec, ts):
@@ -204,18 +206,18 @@ def export(folder: str | Path, out: str | Path, fmt: str) -> dict[str, int]:
             w.finish()
         part.replace(out)
     else:
-        from rosbags.rosbag2 import Writer
+        from rosbags.rosbag2 import Writer as BagWriter
 
         if out.exists():
             if not (out.is_dir() and (out / "metadata.yaml").exists()):
                 raise ExowalkError("--out", f"{out} exists and is not a rosbag2 folder")
             shutil.rmtree(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        with Writer(out, version=8) as w:
+        with BagWriter(out, version=8) as bag:
             conns = {}
             for topic, ns, msg in messages(rec, ts):
                 if topic not in conns:
-                    conns[topic] = w.add_connection(topic, TOPICS[topic], typestore=ts)
-                w.write(conns[topic], ns, ts.serialize_cdr(msg, TOPICS[topic]))
+                    conns[topic] = bag.add_connection(topic, TOPICS[topic], typestore=ts)
+                bag.write(conns[topic], ns, ts.serialize_cdr(msg, TOPICS[topic]))
                 counts[topic] = counts.get(topic, 0) + 1
     return counts
