@@ -9,8 +9,14 @@ from exowalk.config import config_from_dict
 from exowalk.config.control import PDConfig
 from exowalk.control.pd import PDController
 from exowalk.joints import JOINTS
-from exowalk.model.ground import (ANKLES, crutch_gains, flat_foot_ankles, ground_description, ground_model,
-                                  pinocchio_ground)
+from exowalk.model.ground import (
+    ANKLES,
+    crutch_gains,
+    flat_foot_ankles,
+    ground_description,
+    ground_model,
+    pinocchio_ground,
+)
 from exowalk.planning.trajectory import Reference
 from exowalk.sim.ground import GROUND_COLUMNS, GroundPlant
 
@@ -247,3 +253,54 @@ def test_bad_plant_is_one_line_exit_2(tmp_path, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--plant" in err[0]
+
+
+def test_ground_metrics_on_known_columns():
+    """Hand-made columns: the shares, the RMS, the slip and the stance peaks come out as built."""
+    from exowalk.analysis.metrics import ground_metrics
+
+    n, W = 1000, 1000.0
+    t = np.arange(n) * 1e-3
+    support = np.where(t < 0.5, 1.0, 0.0)  # left single support, then double
+    cols = {c: np.zeros(n) for c in GROUND_COLUMNS}
+    cols.update(sole_l_x=np.zeros(n), sole_l_y=np.full(n, 0.1), sole_r_x=np.zeros(n), sole_r_y=np.full(n, -0.1))
+    cols["grf_l_z"][:] = W
+    cols["support_fz"][:] = 0.1 * W
+    cols["support_fz"][200] = 0.3 * W  # one peak
+    cols["cop_x"][:] = 0.01
+    cols["cop_y"][:] = 0.1
+    cols["cop_x"][:100] = 0.2  # outside the stance foot (half length 0.1375) for 100 of 500 single-support ticks
+    cols["zmp_plan_x"] = np.zeros(n)
+    cols["zmp_plan_y"] = np.full(n, 0.1)
+    cols["sole_l_x"][500:] = np.linspace(0.0, 0.004, 500)  # slides 4 mm while loaded
+    tau = np.zeros((n, 6))
+    tau[:, JOINTS.index("lkp")] = 30.0
+    tau[:, JOINTS.index("rkp")] = 50.0  # right foot never loaded: not a stance torque
+    tm = np.arange(0, n, 10) * 1e-3
+    g = ground_metrics(t, cols, tau, JOINTS, support=support, mbzmp=(tm, np.full(len(tm), 0.01), np.full(len(tm), 0.1)),
+                       weight_n=W, foot=(0.275, 0.125), torque_limit=np.full(6, 61.7), fell=False,
+                       fall_time_s=float("nan"), fall_reason="", crutch={})
+    assert g["crutch_load_mean_bw"] == pytest.approx(0.1 + 0.2 / n)
+    assert g["crutch_load_peak_bw"] == pytest.approx(0.3)
+    assert g["cop_inside_share"] == pytest.approx(400 / 500)
+    expect = np.sqrt((100 * 0.2 ** 2 + 900 * 0.01 ** 2) / n) * 1e3
+    assert g["cop_vs_zmp_rms_mm"] == pytest.approx(expect)
+    assert g["foot_slip_mm"] == pytest.approx(4.0, rel=1e-6)
+    assert g["stance_torque_peak_nm"]["lkp"] == 30.0 and g["stance_torque_peak_nm"]["rkp"] == 0.0
+    assert g["fell"] is False and g["fall_time_s"] is None and g["at_limit_share"] == 0.0
+
+
+def test_pelvis_path_continues_the_plan_by_whole_strides():
+    from exowalk.planning import plan_gait
+    from exowalk.sim.ground import pelvis_table
+
+    cfg = config_from_dict({"gait": {"duration": 12.0}, "plant": {"condition": "ground"}})
+    plan = plan_gait(cfg)
+    T = plan.period
+    t_end = float(plan.signals["t"][-1])
+    t = np.array([t_end - T + 0.5, t_end + 0.5, t_end + T + 0.5])
+    P, V = pelvis_table(plan, t)
+    stride = float(plan.signals["pelvis_x"][-1] - plan.signals["pelvis_x"][-1 - int(round(T / cfg.gait.dt))])
+    assert P[1, 0] - P[0, 0] == pytest.approx(stride, abs=1e-9)
+    assert P[2, 0] - P[1, 0] == pytest.approx(stride, abs=1e-9)
+    assert np.allclose(P[1:, 1:], P[0, 1:]) and np.allclose(V[1:], V[0])

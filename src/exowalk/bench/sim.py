@@ -10,6 +10,13 @@ same process. Best of ``repeats`` runs each; the first, untimed run loads the nu
 --duration 50`` in a fresh interpreter (imports, plan, simulation, ``log.csv``, metrics and
 Figs. 7-10), best of ``repeats`` (1 in ``--quick``); ``simulate_cli_vs_bare_mujoco``: that
 over the bare ``mj_step`` loop over the same 50 s (issue 11's goal: at most 3).
+
+``sim_ground_realtime_factor``: the same for the ground plant (``plant.condition = "ground"``,
+contact-rich: soles on the floor, crutches, the ground log and metrics), PD over 50 s with
+the crutch spring stiff enough that the walk lasts (``plant.ground.crutch.load_at_fall = 1``;
+with the default spring PD falls within 5 s, docs/interpretation.md); ``sim_ground_duration_s``
+is what was simulated (less after a fall), ``sim_ground_vs_bare_mujoco`` the ratio to the
+bare ``mj_step`` loop on the ground model standing.
 """
 
 from __future__ import annotations
@@ -63,6 +70,39 @@ def simulate_cli(quick: bool = False) -> dict:
     return {"simulate_cli_50s_s": best, "simulate_cli_vs_bare_mujoco": best / bare}
 
 
+def ground(quick: bool = False) -> dict:
+    """``sim_ground_realtime_factor`` and its companions (see the module docstring)."""
+    from exowalk.config import config_from_dict
+    from exowalk.planning import plan_gait
+    from exowalk.sim.ground import GroundPlant
+
+    cfg = config_from_dict({"plant": {"condition": "ground", "ground": {"crutch": {"load_at_fall": 1.0}}}})
+    duration = 10.0 if quick else 50.0
+    repeats = 1 if quick else 2
+    plan = plan_gait(cfg)
+    traj = plan.trajectory
+    simulate(cfg, make_controller("pd", cfg, traj), traj, duration=0.05, plan=plan)  # warm-up
+    logs = [simulate(cfg, make_controller("pd", cfg, traj), traj, duration=duration, plan=plan) for _ in range(repeats)]
+    best = min(logs, key=lambda lg: lg.wall_s / lg.duration)
+    n = int(round(best.duration * cfg.control.rate_hz))
+    t = np.arange(2) * 1e-3
+    from exowalk.sim.ground import pelvis_table
+
+    plant = GroundPlant(cfg, pelvis_table(plan, t), horizon=2e-3)
+    plant.reset(traj.q[0])
+    t0 = time.perf_counter()
+    for _k in range(n):
+        mujoco.mj_step(plant.model, plant.data, plant.n_substeps)
+    bare = time.perf_counter() - t0
+    return {
+        "sim_ground_realtime_factor": best.realtime_factor,
+        "sim_ground_duration_s": best.duration,
+        "sim_ground_fell": bool(best.ground_metrics()["fell"]),
+        "sim_ground_us_per_tick": best.wall_s / n * 1e6,
+        "sim_ground_vs_bare_mujoco": best.wall_s / bare,
+    }
+
+
 def run(quick: bool = False) -> dict:
     cfg = ExowalkConfig()
     duration = 10.0 if quick else 50.0
@@ -88,5 +128,6 @@ def run(quick: bool = False) -> dict:
         "sim_closed_loop_us_per_tick": closed / n * 1e6,
         "sim_bare_mujoco_us_per_tick": bare / n * 1e6,
         "sim_duration_s": duration,
+        **ground(quick),
         **simulate_cli(quick),
     }
