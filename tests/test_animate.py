@@ -119,3 +119,14 @@ def test_report_section_animates_one_planned_cycle(plan_dir):
     t0 = meta["periodic_start_s"]
     with Image.open(plan_dir / fig.path) as im:
         assert im.n_frames == len(frame_times(t0, t0 + meta["period_s"], 8.0, 2.0))
+
+
+def test_view_on_a_display_that_does_not_open_is_one_line_exit_2(plan_dir):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"} | {"DISPLAY": "nowhere.invalid:7"}
+    r = subprocess.run([sys.executable, "-m", "exowalk", "view", str(plan_dir)], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "cannot open a window" in r.stderr, r.stderr

@@ -36,6 +36,17 @@ def view(
     if not has_display():
         raise ExowalkError("view", "no display here (DISPLAY / WAYLAND_DISPLAY unset); render headless with "
                                    f"`exowalk animate {folder} --out walk.gif`")
+    import warnings
+
+    import glfw
+
+    with warnings.catch_warnings():  # glfw warns, then MuJoCo's viewer would exit 1: say it in one line
+        warnings.simplefilter("ignore")
+        window_system = glfw.init()
+    if not window_system:
+        shown = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or "the display"
+        raise ExowalkError("view", f"cannot open a window on {shown} (GLFW does not start); render headless with "
+                                   f"`exowalk animate {folder} --out walk.gif`")
     import mujoco
     import mujoco.viewer
 
