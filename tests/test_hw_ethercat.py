@@ -13,30 +13,49 @@ from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware import cia402 as c4
 from exowalk.hardware.bus import JointState
-from exowalk.hardware.ethercat_transport import RX, TX, EthercatBus
+from exowalk.hardware.ethercat_transport import EthercatBus
+from exowalk.hardware.sim_drive import _OD_TEMPLATE as OD
 from exowalk.hardware.sim_drive import FAULT, OE, QSA, SOD, SimDrive
+from exowalk.joints import INDEX
 
 
 class FakeSlave:
-    def __init__(self, pos):
-        self.drive = SimDrive(pos + 1, lambda cob, data: None, q0=0.1 * pos)
-        self.drive.od[(0x1006, 0)] = 1000
+    """A drive with ``n_axes`` axes, each a simulated drive (axis n's objects at +n * 0x800). It
+    decodes the process data by the PDO assignment and mapping the host wrote, object by
+    object, so a wrong mapping reaches the wrong axis or object."""
+
+    def __init__(self, pos, n_axes=1):
+        self.axes = [SimDrive(10 * pos + a + 1, lambda cob, data: None, q0=0.1 * pos + 0.01 * a)
+                     for a in range(n_axes)]
+        for d in self.axes:
+            d.od[(0x1006, 0)] = 1000
+            d.nmt = 0x05  # EtherCAT has no NMT; the drive is as good as operational
+        self.drive = self.axes[0]
         self.sdo = {}
         self.name = f"fake{pos}"
         self.state = 0x01
         self.al_status = 0
-        self.output = bytes(RX.size)
+        self.output = b""
         self.setup_func = None
         self.answer = True
 
+    def _obj(self, index):
+        """(the axis's drive, the object's index on axis A) of a CiA-402 object."""
+        if 0x6000 <= index < 0x6000 + 0x800 * len(self.axes):
+            a = (index - 0x6000) // 0x800
+            return self.axes[a], index - 0x800 * a
+        return self.axes[0], index
+
     def sdo_write(self, index, sub, data):
         self.sdo[(index, sub)] = data
-        if (index, sub) in self.drive.od and index >= 0x6000:
+        d, base = self._obj(index)
+        if (base, sub) in d.od and index >= 0x6000:
             fmt = {1: "b", 2: "h", 4: "i"}[len(data)]
-            self.drive.od[(index, sub)] = struct.unpack("<" + fmt, data)[0]
+            d.od[(base, sub)] = struct.unpack("<" + fmt, data)[0]
 
     def sdo_read(self, index, sub):
-        return struct.pack("<I", self.drive.od[(index, sub)])
+        d, base = self._obj(index)
+        return struct.pack("<I", d.od[(base, sub)])
 
     def dc_sync(self, act, t):
         self.dc = t
@@ -44,26 +63,57 @@ class FakeSlave:
     def set_watchdog(self, kind, ms):
         self.watchdog = ms
 
+    def _u(self, index, sub, fmt):
+        return struct.unpack("<" + fmt, self.sdo[(index, sub)])[0]
+
+    def entries(self, assign):
+        """Per assigned PDO, its mapped objects: (drive, (index, sub), struct format)."""
+        out = []
+        for k in range(1, self._u(assign, 0, "B") + 1):
+            pdo = self._u(assign, k, "H")
+            for n in range(1, self._u(pdo, 0, "B") + 1):
+                e = self._u(pdo, n, "I")
+                idx, sub, bits = e >> 16, (e >> 8) & 0xFF, e & 0xFF
+                if idx == 0:
+                    out.append((None, None, f"{bits // 8}x"))
+                    continue
+                d, base = self._obj(idx)
+                fmt = OD[(base, sub)][0]
+                assert struct.calcsize(fmt) * 8 == bits, hex(e)
+                out.append((d, (base, sub), fmt))
+        return out
+
     @property
     def input(self):
-        od = self.drive.od
-        return TX.pack(od[(0x6041, 0)], od[(0x6064, 0)], od[(0x606C, 0)], od[(0x6077, 0)], od[(0x60FD, 0)],
-                       od[(0x603F, 0)])
+        return b"".join(struct.pack("<" + fmt, d.od[key]) if d else bytes(struct.calcsize(fmt))
+                        for d, key, fmt in self.entries(0x1C13))
 
-    def exchange(self):
-        d = self.drive
-        cw, torque, mode = RX.unpack(self.output)
-        d.od[(0x6071, 0)] = torque
-        d.od[(0x6060, 0)] = mode
-        d._controlword(cw)
-        d._step_motor()
+    def apply_outputs(self):
+        off, cws = 0, []
+        for d, key, fmt in self.entries(0x1C12):
+            size = struct.calcsize(fmt)
+            if d is not None:
+                v = struct.unpack_from("<" + fmt, self.output, off)[0]
+                if key == (0x6040, 0):
+                    cws.append((d, v))
+                else:
+                    d.od[key] = v
+                    if key == (0x6060, 0):
+                        d.od[(0x6061, 0)] = v
+            off += size
+        assert off == len(self.output), (off, len(self.output))
+        for d, cw in cws:
+            d._controlword(cw)
 
 
 class FakeMaster:
     n_slaves = 6
+    n_axes = 1
+    plant = None  # a PlantJoints: the joints' axes carry the MuJoCo leg
+    joint_axes = None  # [(slave, axis)] of the six joints, with a plant
 
     def __init__(self):
-        self.slaves = [FakeSlave(i) for i in range(self.n_slaves)]
+        self.slaves = [FakeSlave(i, self.n_axes) for i in range(self.n_slaves)]
         self.state = 0
         self.closed = False
 
@@ -76,7 +126,8 @@ class FakeMaster:
 
     def config_map(self):
         for s in self.slaves:
-            s.setup_func(s)
+            if s.setup_func is not None:
+                s.setup_func(s)
 
     def config_dc(self):
         pass
@@ -95,15 +146,24 @@ class FakeMaster:
 
     @property
     def expected_wkc(self):
-        return 3 * len(self.slaves)
+        return 3 * sum(s.setup_func is not None for s in self.slaves)
 
     def send_processdata(self):
-        for s in self.slaves:
-            if s.answer:
-                s.exchange()
+        live = [s for s in self.slaves if s.answer and s.setup_func is not None]
+        for s in live:
+            s.apply_outputs()
+        carried = set()
+        if self.plant is not None:
+            joints = [self.slaves[p].axes[a] for p, a in self.joint_axes]
+            self.plant.step(joints)
+            carried = {id(d) for d in joints}
+        for s in live:
+            for d in s.axes:
+                if id(d) not in carried:
+                    d._step_motor()
 
     def receive_processdata(self, timeout):
-        return 3 * sum(s.answer for s in self.slaves)
+        return 3 * sum(s.answer for s in self.slaves if s.setup_func is not None)
 
     def close(self):
         self.closed = True
@@ -201,3 +261,112 @@ def test_mapping_enable_cycle_and_fault(fake_pysoem):
     bus2.enable()
     assert all(s.drive.state == OE for s in bus2.master.slaves)
     bus2.close()
+
+
+# -- the paper's bus: four two-axis drives, eight joints, the hip yaws held ----------------------
+PAPER = dict(axes_per_slave=2, slaves=[0, 0, 1, 1, 3, 2], axes=[0, 1, 0, 1, 0, 0], hold_axes=[[2, 1], [3, 1]])
+
+
+def _paper_hw():
+    from exowalk.config.hardware import EthercatConfig
+
+    hw = _hw()
+    hw.ethercat = EthercatConfig(ifname="fake0", **PAPER)
+    return hw
+
+
+@pytest.fixture
+def paper_bus(fake_pysoem, monkeypatch):
+    monkeypatch.setattr(FakeMaster, "n_slaves", 4)
+    monkeypatch.setattr(FakeMaster, "n_axes", 2)
+    return fake_pysoem
+
+
+def _u(slave, index, sub, fmt):
+    return struct.unpack("<" + fmt, slave.sdo[(index, sub)])[0]
+
+
+def test_the_dual_axis_mapping_puts_each_joint_at_its_object(paper_bus):
+    hw = _paper_hw()
+    bus = EthercatBus(hw)
+    bus.open()
+    m = paper_bus[0]
+    # axis B of slave 0 (lkp): PDOs 0x1610/0x1A10, objects at +0x800
+    s0 = m.slaves[0]
+    assert [_u(s0, 0x1C12, k, "H") for k in (1, 2)] == [0x1600, 0x1610] and _u(s0, 0x1C12, 0, "B") == 2
+    assert [_u(s0, 0x1C13, k, "H") for k in (1, 2)] == [0x1A00, 0x1A10]
+    assert [_u(s0, 0x1610, k, "I") for k in (1, 2, 3)] == [0x68400010, 0x68710010, 0x68600008]
+    assert [_u(s0, 0x1A10, k, "I") for k in (1, 2, 3)] == [0x68410010, 0x68640020, 0x686C0020]
+    assert _u(s0, 0x1600, 1, "I") == 0x60400010
+    # the held hip yaw (slave 2, axis B): target position, cyclic synchronous position
+    s2 = m.slaves[2]
+    assert [_u(s2, 0x1610, k, "I") for k in (1, 2, 3)] == [0x68400010, 0x687A0020, 0x68600008]
+    assert s2.axes[1].od[(0x6060, 0)] == 8 and s2.axes[0].od[(0x6060, 0)] == 10
+    bus.enable()
+    assert all(d.state == OE for s in m.slaves for d in s.axes)
+    # each joint's torque lands on its axis, each axis's position comes back as its joint's
+    tau = np.array([5.0, -4.0, 3.0, -2.0, 1.5, -1.0])
+    unit = 0.177 * 160 * 0.8 / 1000
+    st = JointState()
+    for _ in range(600):  # 0.6 s: the held axes settle at zero (their loop: 20 rad/s, critically damped)
+        bus.write(tau)
+        bus.read(st)
+    for j, (p, a) in enumerate(zip(PAPER["slaves"], PAPER["axes"])):
+        d = m.slaves[p].axes[a]
+        assert d.od[(0x6071, 0)] == round(tau[j] / unit), j
+        assert st.q[j] == pytest.approx(d.q, abs=2 * np.pi / (2000 * 160)), j
+    assert st.fresh.all() and st.enabled.all() and not st.fault.any()
+    held = [m.slaves[p].axes[a] for p, a in PAPER["hold_axes"]]
+    assert all(abs(d.q0) > 0.1 for d in held)  # they started away from zero ...
+    assert np.abs(bus.held_q).max() < 1e-3 and all(abs(d.q) < 1e-3 for d in held)  # ... and are held there
+    # a fault of a held axis shows on the joint that shares its drive (slave 3: rhr)
+    m.slaves[3].axes[1].inject("over_current")
+    bus.write(tau)
+    bus.read(st)
+    j = INDEX["rhr"]
+    assert st.fault[j] and st.error_code[j] == 0x2310 and st.fault.sum() == 1
+    bus.close()
+
+
+def test_the_ethercat_stand_in_carries_the_mujoco_leg(paper_bus, monkeypatch):
+    """The same torques on the stand-in's drives and on a MuJoCo plant of its own give the same
+    motion, to an encoder count."""
+    from exowalk.config import ExowalkConfig
+    from exowalk.hardware.sim_drive import PlantJoints
+    from exowalk.sim.plant import MujocoPlant
+
+    cfg = ExowalkConfig()
+    hw = _paper_hw()
+    q0 = np.array([0.2, 0.3, -0.1, 0.1, 0.05, -0.02])
+    plant = MujocoPlant(cfg)
+    plant.reset(q0)
+    monkeypatch.setattr(FakeMaster, "plant", PlantJoints(plant, hw.drive.polarity))
+    monkeypatch.setattr(FakeMaster, "joint_axes", list(zip(PAPER["slaves"], PAPER["axes"])))
+    bus = EthercatBus(hw)
+    bus.open()
+    bus.enable()
+    tick0 = plant.tick
+    K = 200
+    k = np.arange(K)[:, None]
+    taus = np.array([4.0, -3.0, 2.0, 5.0, -1.5, 1.0]) * np.sin(2 * np.pi * k / 150 + np.arange(6))
+    st = JointState()
+    got = []
+    for i in range(K):
+        bus.write(taus[i])
+        bus.read(st)
+        got.append(st.q.copy())
+    bus.close()
+    ref = MujocoPlant(cfg)
+    ref.reset(q0)
+    for _ in range(tick0):
+        ref.apply(np.zeros(6))
+        ref.advance()
+    unit = 0.177 * 160 * 0.8 / 1000
+    expect = []
+    for i in range(K):
+        ref.apply(np.rint(taus[i] / unit) * unit)
+        ref.advance()
+        expect.append(ref.q.copy())
+    expect = np.array(expect)
+    assert np.abs(expect - q0).max() > 0.02
+    np.testing.assert_allclose(np.array(got), expect, atol=1.01 * 2 * np.pi / (2000 * 160))

@@ -90,11 +90,41 @@ class CanopenConfig(StrictModel):
 
 
 class EthercatConfig(StrictModel):
+    """The EtherCAT segment. The paper's (four Copley two-axis drives, eight joints, the hip yaws
+    held at zero): ``axes_per_slave = 2``, ``slaves = [0, 0, 1, 1, 3, 2]``,
+    ``axes = [0, 1, 0, 1, 0, 0]``, ``hold_axes = [[2, 1], [3, 1]]`` (see docs/hardware.md)."""
+
     ifname: str = Field("eth0", description="network interface the EtherCAT segment is on")
     slaves: list[int] = Field(
         default_factory=lambda: [0, 1, 2, 3, 4, 5], description="slave position (0-based) per joint",
         json_schema_extra=each(ge=0, le=65535),
     )
+    axes_per_slave: int = Field(
+        1, ge=1, le=4, description="axes per drive (Copley two-axis: 2); axis n's CiA-402 objects at +n*0x800"
+    )
+    axes: list[int] = Field(
+        default_factory=lambda: [0] * N_JOINTS, description="axis (0 = A, 1 = B ...) of each joint on its slave"
+    )
+    hold_axes: list[list[int]] = Field(
+        default_factory=list,
+        description="[slave, axis] pairs the drives hold at zero position (cyclic synchronous position), "
+        "e.g. the hip yaws",
+    )
+
+    @model_validator(mode="after")
+    def _layout(self) -> "EthercatConfig":
+        if len(self.slaves) != N_JOINTS or len(self.axes) != N_JOINTS:
+            raise ValueError(f"slaves and axes need {N_JOINTS} values (one per joint)")
+        if any(len(h) != 2 for h in self.hold_axes):
+            raise ValueError("hold_axes entries are [slave, axis] pairs")
+        pairs = list(zip(self.slaves, self.axes)) + [(h[0], h[1]) for h in self.hold_axes]
+        for slave, axis in pairs:
+            if not 0 <= slave <= 65535 or not 0 <= axis < self.axes_per_slave:
+                raise ValueError(f"[slave, axis] = [{slave}, {axis}] is outside the segment "
+                                 f"(axes 0..{self.axes_per_slave - 1} per slave)")
+        if len(set(pairs)) != len(pairs):
+            raise ValueError("each [slave, axis] may serve one joint or one held axis only")
+        return self
 
 
 class SafetyConfig(StrictModel):

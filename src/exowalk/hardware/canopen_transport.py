@@ -39,9 +39,9 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware import cia402 as c4
-from exowalk.hardware.cia402_host import CiA402Host
 from exowalk.hardware.bus import JointState
-from exowalk.joints import JOINTS, N_JOINTS
+from exowalk.hardware.cia402_host import CiA402Host
+from exowalk.joints import N_JOINTS
 
 # The libraries' own warnings (an aborted SDO ...) would print beside exowalk's one-line errors.
 for _name in ("canopen", "can"):
@@ -106,6 +106,7 @@ class CanopenBus(CiA402Host):
                 f"and the same control.rate_hz, or EtherCAT",
             )
         self._msg_cache = None
+        self.syncs_sent = 0
 
     # -- set-up -------------------------------------------------------------------------------
     def _sdo_write(self, node, index: int, sub: int, fmt: str, value: int) -> None:
@@ -238,6 +239,7 @@ class CanopenBus(CiA402Host):
             m.data[:] = _RPDO1.pack(int(self._cw[j]), int(self._permille[j]), c4.MODE_CST)
             self._bus.send(m)
         self._bus.send(self._sync)
+        self.syncs_sent += 1
 
     def enable(self, timeout: float = 2.0) -> None:
         self.drive_to(c4.State.OPERATION_ENABLED, timeout)
@@ -274,7 +276,8 @@ class CanopenBus(CiA402Host):
         if self.sim is None:
             raise ExowalkError("hardware.sim_faults", "fault drills need the simulated drives (interface 'virtual')")
         counts = int(round(glitch / abs(self.scaling.rad_per_count[joint])))
-        self.sim.inject(self.ids[joint], {"drop_frames": "drop_tpdo"}.get(kind, kind), count, size=counts)
+        self.sim.inject(self.ids[joint], {"drop_frames": "drop_tpdo"}.get(kind, kind), count, size=counts,
+                        at_sync=self.syncs_sent + 1)  # the answer to the next SYNC is the first hit
 
     @property
     def _pause(self) -> float:

@@ -57,7 +57,16 @@ TORQUE_ACTUAL = 0x6077
 QUICK_STOP_OPTION = 0x605A
 DIGITAL_INPUTS = 0x60FD
 ERROR_CODE = 0x603F
+TARGET_POSITION = 0x607A
 MODE_CST = 10
+MODE_CSP = 8  # cyclic synchronous position: the drive holds a target position itself
+AXIS_OFFSET = 0x800  # a multi-axis drive's axis n has its CiA-402 objects at +n * 0x800
+PDO_AXIS_OFFSET = 0x10  # ... and its PDO mappings at 0x1600/0x1A00 + n * 0x10 (ETG.6010)
+
+
+def axis_object(index: int, axis: int) -> int:
+    """The object ``index`` (0x6000..0x67FF) of axis ``axis`` (0 = A, 1 = B ...) of a drive."""
+    return index + AXIS_OFFSET * axis if 0x6000 <= index < 0x6800 else index
 
 # Bits of the statusword
 SW_FAULT = 1 << 3
@@ -173,7 +182,8 @@ INT16_MAX = 32767
 
 
 def walk_to(target: State, states: Callable[[], list[State]], controlwords: np.ndarray,
-            exchange: Callable[[], None], period: float, timeout: float, field: str) -> None:
+            exchange: Callable[[], None], period: float, timeout: float, field: str,
+            names: tuple[str, ...] = JOINTS) -> None:
     """Walk every drive's state machine to ``target``, one transition per exchange.
 
     Each round reads the drives' states, sets each controlword to the next step toward
@@ -187,8 +197,8 @@ def walk_to(target: State, states: Callable[[], list[State]], controlwords: np.n
         if all(s == target for s in st):
             return
         if time.monotonic() > t_end:
-            names = ", ".join(f"{JOINTS[j]}: {s.name.lower()}" for j, s in enumerate(st) if s != target)
-            raise ExowalkError(field, f"drives did not reach {target.name.lower()} in {timeout:g} s ({names})")
+            late = ", ".join(f"{names[j]}: {s.name.lower()}" for j, s in enumerate(st) if s != target)
+            raise ExowalkError(field, f"drives did not reach {target.name.lower()} in {timeout:g} s ({late})")
         for j, s in enumerate(st):
             controlwords[j] = next_controlword(s, target, int(controlwords[j]))
         exchange()

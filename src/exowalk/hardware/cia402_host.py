@@ -6,6 +6,10 @@ between set-up cycles (``_pause`` seconds), whether it has drives to talk to
 (``_connected``), and the per-drive arrays ``_sw`` (statuswords), ``_cw`` (controlwords),
 ``_permille`` (target torques); ``_state_cw`` is the controlword the host asks for in
 operation. The state machine itself is ``exowalk.hardware.cia402``.
+
+The process image has one entry per *axis*: the six joints first, then any axes the host
+only holds (``extra_axes``, e.g. the paper's two hip yaw joints, held at zero position by
+their drives); every axis goes through the state machine together.
 """
 
 from __future__ import annotations
@@ -16,18 +20,19 @@ import numpy as np
 
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware import cia402 as c4
-from exowalk.joints import N_JOINTS
+from exowalk.joints import JOINTS, N_JOINTS
 
 
 class CiA402Host:
     field = "hardware"  # the config section named in errors
     _pause: float
 
-    def __init__(self, hw: HardwareConfig):
-        """The process-data image of the six drives, as the transports exchange it."""
+    def __init__(self, hw: HardwareConfig, extra_axes: tuple[str, ...] = ()):
+        """The process-data image of the six joints' drives (+ ``extra_axes``, by name)."""
         self.period = hw.period
         self.scaling = c4.Scaling.from_config(hw.drive)
-        n = N_JOINTS
+        self.axis_names = JOINTS + tuple(extra_axes)
+        n = len(self.axis_names)
         self._sw = np.zeros(n, dtype=np.int64)  # statuswords
         self._pos = np.zeros(n, dtype=np.int64)  # position actual [counts]
         self._vel = np.zeros(n, dtype=np.int64)  # velocity actual [counts/s]
@@ -36,6 +41,7 @@ class CiA402Host:
         self._cw = np.full(n, c4.CW_DISABLE_VOLTAGE, dtype=np.int64)  # controlwords
         self._permille = np.zeros(n, dtype=np.int64)  # target torques [per mille]
         self._state_cw = c4.CW_ENABLE_OPERATION
+        self._permille_joints = self._permille[:N_JOINTS]  # a view: the joints' torques
 
     def _exchange(self) -> None:  # pragma: no cover - each transport defines it
         raise NotImplementedError
@@ -49,11 +55,12 @@ class CiA402Host:
     def drive_to(self, target: c4.State, timeout: float = 2.0) -> None:
         """Walk every drive's state machine to ``target``, one exchange a transition."""
         self._permille[:] = 0
-        c4.walk_to(target, self.states, self._cw, self._exchange, self._pause, timeout, self.field)
+        c4.walk_to(target, self.states, self._cw, self._exchange, self._pause, timeout, self.field,
+                   self.axis_names)
 
     def write(self, tau: np.ndarray) -> None:
         """Send ``tau`` [N m] as target torque (zero unless operation is asked for), one exchange."""
-        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille)
+        c4.torque_demand(self._state_cw, tau, self.scaling, self._permille_joints)
         self._cw[:] = self._state_cw
         self._exchange()
 

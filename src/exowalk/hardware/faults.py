@@ -223,7 +223,9 @@ class DrillBus:
                       "within_cycles": d.within})
             latency = k - d.seen_at + 1  # the drill's first cycle counts as 1
             tripped = sup.trip != Trip.NONE
-            if tripped or latency >= d.within:
+            # a late trip is still reported (not ok); "none" is judged over the window
+            window = d.within if d.expect == "none" else 2 * d.within + 10
+            if tripped or latency >= window:
                 d.done = True
                 got = sup.trip.name.lower() if tripped else "none"
                 safe = sup.state != SafetyState.OK

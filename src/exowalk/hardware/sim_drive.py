@@ -5,8 +5,10 @@ transfers), PDO mapping (read from its 0x1600/0x1A00 entries, as the host wrote 
 CiA-402 power state machine (an implementation of its own, not the host's
 ``exowalk.hardware.cia402``, so the tests check one against the other), and a motor + joint
 behind it: ``J ddq = N eta T_m - b dq``, with the motor torque ``T_m`` the target torque
-0x6071 (per mille of the rated torque 0x6076, clamped at 0x6072) in *Operation enabled*,
-a braking torque in *Quick stop active*, and zero otherwise. The encoder counts
+0x6071 (per mille of the rated torque 0x6076, clamped at 0x6072) in *Operation enabled* and
+cyclic synchronous torque (mode 10), the drive's own position loop on 0x607A in cyclic
+synchronous position (mode 8), a braking torque in *Quick stop active*, and zero otherwise.
+Instead of its own joint a drive can carry the MuJoCo leg (:class:`PlantJoints`). The encoder counts
 ``q C N / 2 pi`` (rounded) are 0x6064, the velocity 0x606C.
 
 Frames: NMT 0x000, SYNC 0x080, EMCY 0x080+id, TPDO1..2 0x180/0x280+id, RPDO1..2
@@ -18,7 +20,8 @@ Faults to inject (:meth:`SimDrive.inject`): ``following_error`` (0x8611), ``over
 (0x2310), ``lost_heartbeat`` (the heartbeat stops, the drive goes on), ``drop_tpdo`` (the
 TPDOs of the next ``n`` SYNCs never come), ``silent`` (nothing at all, a dead drive),
 ``estop_input`` (digital input 16 of 0x60FD set), ``encoder_glitch`` (the next ``n`` position
-samples read ``size`` counts off). A drive in Operation enabled whose SYNC stops for
+samples read ``size`` counts off); the last two can be keyed to a SYNC's number, so that a
+drill hits the cycle it names whatever the threads' timing. A drive in Operation enabled whose SYNC stops for
 ``sync_timeout`` periods faults by itself (0x8700): the drive-side watchdog on the host.
 
 :class:`SimDriveNetwork` serves several drives on one bus with one thread; ``stop()`` joins
@@ -69,6 +72,7 @@ _OD_TEMPLATE: dict[tuple[int, int], tuple[str, bool, int]] = {
     (0x6064, 0): ("i", False, 0),  # position actual value [counts]
     (0x606C, 0): ("i", False, 0),  # velocity actual value [counts/s / unit]
     (0x6071, 0): ("h", True, 0),  # target torque [per mille of rated]
+    (0x607A, 0): ("i", True, 0),  # target position [counts] (cyclic synchronous position)
     (0x6072, 0): ("H", True, 3000),  # max torque [per mille]
     (0x6076, 0): ("I", True, 177),  # motor rated torque [mN m]
     (0x6077, 0): ("h", False, 0),  # torque actual value [per mille]
@@ -84,6 +88,11 @@ for _n in range(2):
     for _s in range(1, 9):
         _OD_TEMPLATE[(0x1600 + _n, _s)] = ("I", True, 0)
         _OD_TEMPLATE[(0x1A00 + _n, _s)] = ("I", True, 0)
+
+# cyclic synchronous position (mode 8): the drive's position loop at the joint, critically
+# damped on the drive's own joint (J = 0.5 kg m^2): omega = sqrt(KP / J) = 20 rad/s, KD = 2 sqrt(KP J)
+CSP_KP = 200.0  # [N m / rad]
+CSP_KD = 20.0  # [N m s / rad]
 
 _ABORT_NO_OBJECT = 0x06020000
 _ABORT_NO_SUB = 0x06090011
@@ -126,6 +135,7 @@ class SimDrive:
         self.silent = False
         self.drop_tpdo = 0
         self.glitch_n, self.glitch_counts = 0, 0
+        self.fault_from = 0
         self.last_sync = None
         self._hb_next = time.monotonic()
         self.sync_count = 0
@@ -139,7 +149,10 @@ class SimDrive:
             self._send(cob, data)
 
     # -- faults ---------------------------------------------------------------------------------
-    def inject(self, fault: str, n: int = 1, size: int = 0) -> None:
+    def inject(self, fault: str, n: int = 1, size: int = 0, at_sync: int | None = None) -> None:
+        """Inject ``fault`` now; ``drop_tpdo`` and ``encoder_glitch`` from the SYNC numbered
+        ``at_sync`` on (counting every SYNC since the node started; default: the next one)."""
+        self.fault_from = self.sync_count + 1 if at_sync is None else at_sync
         if fault == "following_error":
             self._fault(0x8611)
         elif fault == "over_current":
@@ -334,11 +347,13 @@ class SimDrive:
 
     def send_tpdos(self) -> None:
         """The synchronous TPDOs of this SYNC (unless dropped), with an encoder glitch if injected."""
-        if self.drop_tpdo > 0:
+        if self.sync_count < self.fault_from:
+            pass
+        elif self.drop_tpdo > 0:
             self.drop_tpdo -= 1
             return
         glitch = 0
-        if self.glitch_n > 0:
+        if self.glitch_n > 0 and self.sync_count >= self.fault_from:
             self.glitch_n -= 1
             glitch = self.glitch_counts
         for n in range(2):
@@ -371,6 +386,12 @@ class SimDrive:
         if self.state == OE and self.od[(0x6061, 0)] == 10:
             pm = max(-tmax, min(tmax, self.od[(0x6071, 0)]))
             self.tau_motor = pm * 1e-3 * rated
+        elif self.state == OE and self.od[(0x6061, 0)] == 8:  # the drive's own position loop
+            k = self.C * self.N / (2.0 * math.pi)
+            target = (self.od[(0x607A, 0)] - self.zero_counts) / k
+            lim = tmax * 1e-3 * rated
+            t = (CSP_KP * (target - self.q) - CSP_KD * self.dq) / (self.N * self.eta)
+            self.tau_motor = max(-lim, min(lim, t))
         elif self.state == QSA:  # the drive's own quick stop: brake at up to the max torque
             brake = -self.dq * self.J / h / (self.N * self.eta)
             lim = tmax * 1e-3 * rated
@@ -512,10 +533,10 @@ class SimDriveNetwork:
                 if d.od[(0x1400 + n, 1)] == cob:  # valid (bit 31 clear) and ours
                     d.on_rpdo(n, data)
 
-    def inject(self, node_id: int, fault: str, n: int = 1, size: int = 0) -> None:
+    def inject(self, node_id: int, fault: str, n: int = 1, size: int = 0, at_sync: int | None = None) -> None:
         """Inject a fault into one drive (thread-safe)."""
         with self._lock:
-            self.drives[node_id].inject(fault, n, size)
+            self.drives[node_id].inject(fault, n, size, at_sync)
 
     def stop(self) -> None:
         self._stop.set()
