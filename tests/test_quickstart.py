@@ -38,6 +38,7 @@ def _rmse(metrics: dict) -> dict:
     return {j: (v["mae_deg"], v["rmse_deg"]) for j, v in metrics["joints"].items()}
 
 
+@pytest.mark.slow
 def test_quickstart_equals_exowalk_simulate(quickstart, tmp_path):
     g, lines, out = quickstart
     with pytest.raises(SystemExit) as e:
@@ -52,6 +53,7 @@ def test_quickstart_equals_exowalk_simulate(quickstart, tmp_path):
     assert sum(line.startswith(("lhp:", "rkp:")) for line in lines) == 2
 
 
+@pytest.mark.slow
 def test_notebook_runs_and_prints_the_scripts_numbers(quickstart, tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
