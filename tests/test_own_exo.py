@@ -46,6 +46,7 @@ def test_my_exo_differs_from_the_builtin_model_and_its_mass_is_the_urdfs(cfg):
 
 def test_relative_path_is_read_relative_to_the_toml(cfg):
     assert Path(cfg.plant.user_model.path) == EX / "my_exo.urdf"
+    assert Path(cfg.plant.user_model.path).is_absolute()  # config_to_toml writes a path that loads anywhere
 
 
 def test_planned_angles_put_the_urdfs_ankles_where_the_planner_put_them(cfg):
@@ -110,7 +111,7 @@ def test_signs_undo_a_flipped_axis(tmp_path):
         pin_user = pm.pinocchio(cfg)
         assert np.allclose(bias(pin_user, q, np.zeros(6)), g["ref"], rtol=1e-9, atol=1e-9)
         assert np.allclose(mass_matrix(pin_user, q), mass_matrix(ref.pinocchio(ref_cfg), q), rtol=1e-9)
-    for i, j in enumerate(JOINTS):
+    for j in JOINTS:
         ja, jb = ref.mj.jnt_range[mujoco.mj_name2id(ref.mj, mujoco.mjtObj.mjOBJ_JOINT, j)], \
             pm.mj.jnt_range[mujoco.mj_name2id(pm.mj, mujoco.mjtObj.mjOBJ_JOINT, j)]
         assert np.allclose(ja, jb, atol=1e-12), j
@@ -152,6 +153,12 @@ def test_export_plan_simulate_compare_on_my_exo(tmp_path, cfg):
     assert m.nv == 6 and m.body_mass.sum() == pytest.approx(_urdf_mass(URDF), rel=1e-9)
     assert np.allclose(m.jnt_axis, pm.mj.jnt_axis) and np.allclose(m.dof_armature, pm.mj.dof_armature)
     assert m.opt.timestep == cfg.plant.timestep
+    # tune: the ARC's model design for this plant; the tuned TOML builds the same controller
+    _run(["tune", *c, "--out", str(tmp_path / "tuned.toml")])
+    tuned = load_config(tmp_path / "tuned.toml")
+    assert tuned.control.arc.design == "model" and Path(tuned.plant.user_model.path) == URDF
+    assert tuned.plant.user_model.signs == cfg.plant.user_model.signs
+    c = ["--config", str(tmp_path / "tuned.toml")]
     _run(["plan", "--out", str(tmp_path / "plan"), "--no-figures", *c])
     meta = json.loads((tmp_path / "plan" / "plan.json").read_text())
     assert meta["geometry"]["thigh_length"] == 0.40
@@ -166,5 +173,5 @@ def test_export_plan_simulate_compare_on_my_exo(tmp_path, cfg):
 
 def test_the_doc_walks_the_same_commands():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "own-exoskeleton.md").read_text()
-    for cmd in ("exowalk model export", "exowalk plan", "exowalk simulate", "exowalk compare"):
+    for cmd in ("exowalk model export", "exowalk tune", "exowalk plan", "exowalk simulate", "exowalk compare"):
         assert re.search(rf"{cmd} .*--config examples/my_exo/my_exo.toml", doc), cmd

@@ -127,7 +127,7 @@ def load_config(path: str | Path | None = None) -> ExowalkConfig:
     # a relative plant.user_model.path is read relative to the TOML file, wherever exowalk runs
     um = data.get("plant", {}).get("user_model") if isinstance(data.get("plant"), dict) else None
     if isinstance(um, dict) and isinstance(um.get("path"), str) and not Path(um["path"]).is_absolute():
-        um["path"] = str(p.parent / um["path"])
+        um["path"] = str((p.parent / um["path"]).absolute())  # absolute: a TOML written elsewhere still finds it
     return config_from_dict(data)
 
 
