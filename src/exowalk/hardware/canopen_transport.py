@@ -15,11 +15,15 @@ Set-up (``open``), per drive, by expedited SDO in NMT pre-operational:
 
 then NMT start. On the ``virtual`` interface simulated drives answer
 (:mod:`exowalk.hardware.sim_drive`); given ``plant_cfg`` they carry the MuJoCo exoskeleton +
-wearer (:class:`~exowalk.hardware.sim_drive.PlantJoints`). Each cycle ``write`` sends every drive's RPDO1 and then one SYNC; the drives
+wearer (:class:`~exowalk.hardware.sim_drive.PlantJoints`). Each cycle ``write`` sends every
+drive's RPDO1 and then one SYNC; the drives
 apply the RPDOs at the SYNC and answer with their TPDOs, which the canopen notifier thread
 stores; the next ``read`` takes them (one cycle of transport delay, as on the real bus).
 A sample is *fresh* when its TPDO1 arrived since the previous read; a drive is *alive* while
 its heartbeat is younger than ``heartbeat_timeout_ms``; EMCY frames give the error code.
+With ``hardware.realtime`` the CAN receive thread (and the simulated drives' thread) ask for
+SCHED_FIFO five below the loop's priority: a TPDO that waits for a starved thread is a stale
+sample.
 
 Bus load: one cycle is 6 RPDOs (5 data bytes), 1 SYNC and 12 TPDOs (8 bytes), about 2100
 bits with worst-case stuffing, i.e. 2.1 ms at 1 Mbit/s: **a single 1 Mbit/s CAN bus cannot
@@ -55,6 +59,9 @@ _TPDO1 = struct.Struct("<Hih")
 _TPDO2 = struct.Struct("<iI")
 
 
+RT_PRIORITY_DROP = -5  # the CAN receive thread (and simulated drives) run SCHED_FIFO 5 below the loop
+
+
 def frame_bits(data_bytes: int) -> int:
     """Worst-case bits of a standard CAN frame with ``data_bytes`` data bytes (with stuffing)."""
     core = 34 + 8 * data_bytes  # bits subject to stuffing
@@ -80,6 +87,7 @@ class CanopenBus(CiA402Host):
         super().__init__(hw)
         self.plant_cfg = plant_cfg
         self.plant = None
+        self.rt: list[str] = []
         self.hw = hw
         self.cc = hw.canopen
         self.ids = list(self.cc.node_ids)
@@ -144,6 +152,8 @@ class CanopenBus(CiA402Host):
                       efficiency=d.efficiency, velocity_unit=d.velocity_unit, q0=self.q0)
             if self.plant_cfg is not None:
                 kw.update(plant=self._plant_joints(), zero_counts=list(d.zero_counts))
+            if self.hw.realtime:
+                kw["rt_priority"] = RT_PRIORITY_DROP + self.hw.priority
             kw.update(self.sim_kw)
             self.sim = SimDriveNetwork(self.cc.channel, self.ids, **kw).start()
         try:
@@ -153,9 +163,15 @@ class CanopenBus(CiA402Host):
             if self.cc.interface != "virtual":
                 kwargs["bitrate"] = self.cc.bitrate
             self.network.connect(**kwargs)
+            if self.hw.realtime:  # the CAN receive thread: a TPDO waiting in it is a stale sample
+                from exowalk.hardware.sim_drive import set_fifo
+
+                self.rt = [set_fifo(t.native_id, RT_PRIORITY_DROP + self.hw.priority)
+                           for t in getattr(self.network.notifier, "_readers", []) if hasattr(t, "native_id")]
         except Exception as err:
             self.close()
-            raise ExowalkError("hardware.canopen", f"cannot open {self.cc.interface}:{self.cc.channel}: {err}") from None
+            raise ExowalkError("hardware.canopen",
+                               f"cannot open {self.cc.interface}:{self.cc.channel}: {err}") from None
         try:
             self._setup(canopen)
         except BaseException:

@@ -168,7 +168,8 @@ class EthercatBus(CiA402Host):
             found = m.config_init()
             if found <= 0:
                 raise ExowalkError("hardware.ethercat.ifname",
-                                   f"no EtherCAT slave answers on {self.ec.ifname!r} (is the segment wired and powered?)")
+                                   f"no EtherCAT slave answers on {self.ec.ifname!r} "
+                                   "(is the segment wired and powered?)")
             if found <= max(self.layout.slaves):
                 raise ExowalkError("hardware.ethercat.slaves",
                                    f"found {found} EtherCAT slave(s) on {self.ec.ifname}, "

@@ -251,9 +251,9 @@ def with_drills(bus, hw):
     if not hw.sim_faults:
         return bus
     if bus.name in ("canopen", "ethercat") and not hasattr(bus, "inject_drill"):
-        raise ExowalkError("hardware.sim_faults",
-                           f"fault drills run on the sim and mock backends and on simulated CAN drives, not on {bus.name}")
+        raise ExowalkError("hardware.sim_faults", "fault drills run on the sim and mock backends and on "
+                                                  f"simulated CAN drives, not on {bus.name}")
     if bus.name == "canopen" and getattr(bus, "sim", None) is None:
-        raise ExowalkError("hardware.sim_faults",
-                           "fault drills need simulated drives (hardware.canopen.interface = 'virtual', simulate_drives)")
+        raise ExowalkError("hardware.sim_faults", "fault drills need simulated drives "
+                                                  "(hardware.canopen.interface = 'virtual', simulate_drives)")
     return DrillBus(bus, hw, hw.sim_faults)

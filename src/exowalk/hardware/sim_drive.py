@@ -123,6 +123,7 @@ class SimDrive:
     # -- node life ----------------------------------------------------------------------------
     def reset_node(self) -> None:
         self.od = {k: v[2] for k, v in _OD_TEMPLATE.items()}
+        self._maps: dict[int, tuple] = {}
         self.od[(0x6076, 0)] = self._rated_default
         self.state = SOD  # NOT_READY -> SOD happens at once (transition 1)
         self.nmt = NMT_PREOP
@@ -283,6 +284,8 @@ class SimDrive:
                 if obj not in _OD_TEMPLATE or struct.calcsize(_OD_TEMPLATE[obj][0]) * 8 != value & 0xFF:
                     return _ABORT_MAPPING
         self.od[key] = value
+        if 0x1400 <= index <= 0x1BFF:
+            self._maps.clear()
         if key == (0x6040, 0):
             self._controlword(value)
         elif key == (0x6060, 0):
@@ -300,13 +303,17 @@ class SimDrive:
         elif cs in (0x81, 0x82):
             self.reset_node()
 
-    def _mapping(self, index: int) -> list[tuple[tuple[int, int], str]]:
-        out = []
-        for s in range(1, self.od[(index, 0)] + 1):
-            e = self.od[(index, s)]
-            key = ((e >> 16) & 0xFFFF, (e >> 8) & 0xFF)
-            out.append((key, _OD_TEMPLATE[key][0]))
-        return out
+    def _mapping(self, index: int) -> tuple[list[tuple[int, int]], struct.Struct]:
+        """The objects a PDO mapping names and the struct that packs them (cached: the mapping
+        changes only by SDO, which clears the cache)."""
+        m = self._maps.get(index)
+        if m is None:
+            keys = []
+            for s in range(1, self.od[(index, 0)] + 1):
+                e = self.od[(index, s)]
+                keys.append(((e >> 16) & 0xFFFF, (e >> 8) & 0xFF))
+            m = self._maps[index] = (keys, struct.Struct("<" + "".join(_OD_TEMPLATE[k][0] for k in keys)))
+        return m
 
     def on_rpdo(self, n: int, data: bytes) -> None:
         if self.nmt != NMT_OPERATIONAL or self.od[(0x1400 + n, 1)] & 0x80000000:
@@ -318,11 +325,9 @@ class SimDrive:
             self._apply_rpdo(n, data)
 
     def _apply_rpdo(self, n: int, data: bytes) -> None:
-        off = 0
         cw = None
-        for key, fmt in self._mapping(0x1600 + n):
-            v = struct.unpack_from("<" + fmt, data, off)[0]
-            off += struct.calcsize(fmt)
+        keys, pack = self._mapping(0x1600 + n)
+        for key, v in zip(keys, pack.unpack_from(data)):
             if key == (0x6040, 0):
                 cw = v
             else:
@@ -356,14 +361,13 @@ class SimDrive:
         if self.glitch_n > 0 and self.sync_count >= self.fault_from:
             self.glitch_n -= 1
             glitch = self.glitch_counts
+        od = self.od
         for n in range(2):
-            if self.od[(0x1800 + n, 1)] & 0x80000000 or self.od[(0x1800 + n, 2)] > 240:
+            if od[(0x1800 + n, 1)] & 0x80000000 or od[(0x1800 + n, 2)] > 240:
                 continue
-            parts = []
-            for key, fmt in self._mapping(0x1A00 + n):
-                v = self.od[key] + glitch if key == (0x6064, 0) else self.od[key]
-                parts.append(struct.pack("<" + fmt, v))
-            self._emit(self.od[(0x1800 + n, 1)] & 0x7FF, b"".join(parts))
+            keys, pack = self._mapping(0x1A00 + n)
+            values = [od[k] + glitch if k == (0x6064, 0) else od[k] for k in keys]
+            self._emit(od[(0x1800 + n, 1)] & 0x7FF, pack.pack(*values))
 
     def _step_motor(self) -> None:
         """The drive's own joint model, ``J ddq = N eta T_m - b dq``, one period."""
@@ -375,7 +379,7 @@ class SimDrive:
 
     @property
     def period(self) -> float:
-        return self.od[(0x1006, 0)] * 1e-6 or 1e-3
+        return self.od[(0x1006, 0)] * 1e-6 or 1e-3  # 0x1006 [us]
 
     def motor_torque(self) -> float:
         """The torque the motor puts through the gear this period, ``N eta T_m`` [N m] (drive
@@ -426,6 +430,17 @@ class SimDrive:
             self._fault(0x8700)
 
 
+def set_fifo(tid: int, priority: int) -> str:
+    """SCHED_FIFO at ``priority`` for thread ``tid`` (0: the calling one); what happened, in words."""
+    import os
+
+    try:
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError) as err:
+        return f"not permitted: {err}"
+    return f"SCHED_FIFO {priority}"
+
+
 class PlantJoints:
     """The MuJoCo exoskeleton + wearer (``exowalk.sim.plant.MujocoPlant``) as the joints behind
     simulated drives, one plant period per SYNC (or process-data exchange).
@@ -463,10 +478,12 @@ class SimDriveNetwork:
     :class:`PlantJoints`, drives in ``node_ids`` order = joint order) the drives carry the MuJoCo
     leg: at each SYNC every drive applies its RPDOs, the plant advances one period with all
     their torques, and each drive sends its TPDOs with the plant's new state. ``q0``,
-    ``zero_counts`` may be one value or one per drive."""
+    ``zero_counts`` may be one value or one per drive. ``rt_priority``: the service thread asks
+    for SCHED_FIFO at that priority (``rt`` says whether it got it): real drives answer each
+    SYNC whatever else the host is doing, and so should these."""
 
     def __init__(self, channel: str, node_ids, interface: str = "virtual", plant: PlantJoints | None = None,
-                 **drive_kw):
+                 rt_priority: int | None = None, **drive_kw):
         self.bus = can.Bus(interface=interface, channel=channel, receive_own_messages=False)
         self.drives: dict[int, SimDrive] = {}
         self.plant = plant
@@ -479,6 +496,8 @@ class SimDriveNetwork:
         self._order = list(self.drives.values())
         if plant is not None:
             plant.place(self._order)
+        self.rt_priority = rt_priority
+        self.rt = "not asked"
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -492,13 +511,17 @@ class SimDriveNetwork:
         return self
 
     def _run(self) -> None:
+        if self.rt_priority is not None:  # drives are hardware: the host's load must not starve them
+            self.rt = set_fifo(0, self.rt_priority)
         while not self._stop.is_set():
             msg = self.bus.recv(timeout=0.002)
             now = time.monotonic()
             with self._lock:
-                if msg is not None and not msg.is_error_frame:
-                    self._dispatch(msg.arbitration_id, bytes(msg.data), now)
-                for d in self.drives.values():
+                while msg is not None:  # every frame waiting, then the timed duties once
+                    if not msg.is_error_frame:
+                        self._dispatch(msg.arbitration_id, bytes(msg.data), now)
+                    msg = self.bus.recv(timeout=0.0)
+                for d in self._order:
                     d.tick(now)
 
     def _dispatch(self, cob: int, data: bytes, now: float) -> None:

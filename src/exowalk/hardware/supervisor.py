@@ -27,13 +27,13 @@ cycle is already the safe state's. The first trip's reason, joint, value and lim
 Freshness. Every sample carries ``fresh[j]``: the drive's process data arrived this cycle. A
 stale sample is the last fresh one, held by the bus. Let ``n_j`` be the time since joint
 ``j``'s last fresh sample ``q_j^f`` in periods: the cycles since it (1 when the previous cycle
-was fresh), or more where the bus knows better (``meas.periods``: on CANopen the number of TPDOs
-that came since the last read, two for a late sample followed by a punctual one). The jump check compares a fresh sample with
-``q_j^f`` against ``n_j`` periods' worth of motion, so one late or dropped frame never trips;
-held samples are neither jumps nor a stuck encoder. More than
-``max_stale_cycles`` stale cycles in a row trip STALE_FEEDBACK, in the cycle of the
-``max_stale_cycles + 1``-th. Its default follows the period (:func:`stale_limit`): 19 at
-1 ms, 4 at 4 ms.
+was fresh), or more where the bus knows better (``meas.periods``: on CANopen the number of
+TPDOs that came since the last read, two for a late sample followed by a punctual one). The
+jump check compares a fresh sample with ``q_j^f`` against ``n_j`` periods' worth of motion, so
+one late or dropped frame never trips; held samples are neither jumps nor a stuck encoder. More
+than ``max_stale_cycles`` stale cycles in a row trip STALE_FEEDBACK, in the cycle of the
+``max_stale_cycles + 1``-th. Its default follows the period (:func:`stale_limit`): 19 at 1 ms,
+4 at 4 ms.
 
 Checks, in order (the first one that fires names the trip):
 
