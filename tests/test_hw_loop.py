@@ -22,7 +22,6 @@ from exowalk.hardware.realtime import VirtualClock
 from exowalk.joints import JOINTS, columns
 from synthetic import synthetic_trajectory
 
-
 RELAXED_TOML = """
 [hardware]
 max_consecutive_overruns = 100000
@@ -157,7 +156,8 @@ def test_overrun_policy_hold_skips_the_controller_for_one_cycle(tmp_path):
     for k in slow_at:
         assert d.overrun[k] == 1
     # every overrun (forced or not) cost exactly one controller call
-    assert ctrl.calls == len(d) - int(d.overrun.sum())
+    # (an overrun in the last cycle has no next cycle to hold)
+    assert ctrl.calls == len(d) - int(d.overrun.sum()) + int(d.overrun.iloc[-1])
     assert res.timing["skipped_ticks"] >= 2
 
 

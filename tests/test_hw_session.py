@@ -133,7 +133,7 @@ def _session_cfg():
     cfg = ExowalkConfig()
     hw = cfg.hardware
     hw.realtime = False
-    hw.hold_time = 3.0  # PD brings the legs to rest ~2.5 s after the reference stands (docs/hardware.md)
+    hw.hold_time = 5.0  # the default: PD brings the legs to rest 1-3 s after the reference stands
     hw.stop_fade = 0.1
     # the plant's disturbance is the walking wearer's push in the gait's rhythm (eq. 14's D(t)):
     # off here, where the wearer stands still (with it PD keeps the legs moving at 0.05-0.25 rad/s)

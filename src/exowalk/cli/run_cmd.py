@@ -92,14 +92,9 @@ def run(
 
 
 def _reference(cfg):
-    """The planned gait, its source and its stopping steps (None without a DCM plan)."""
-    from exowalk.hardware.backends import reference_trajectory
+    """The planned gait, its source and its stopping steps (planned ahead, before the loop)."""
+    from exowalk.planning import plan_gait
+    from exowalk.planning.stopping import StopTable
 
-    try:
-        from exowalk.planning import plan_gait
-        from exowalk.planning.stopping import StopTable
-    except ImportError:
-        traj, source = reference_trajectory(cfg)
-        return traj, source, None
     plan = plan_gait(cfg)
     return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory)

@@ -75,6 +75,11 @@ class CycleLog:
             [sys.executable, W.__file__, self._ring, str(self.path), str(self.capacity), str(len(self.columns)),
              repr(self.flush), json.dumps(self._spec)],
             stdin=subprocess.DEVNULL, close_fds=True, start_new_session=True)  # Ctrl-C is the loop's
+        t0 = time.monotonic()
+        while not self._hdr[W.READY]:  # its start-up (imports) happens now, not in the loop's time
+            if self.writer.poll() is not None or time.monotonic() - t0 > 30.0:
+                break  # no writer: close() formats the rows in-process
+            time.sleep(0.001)
 
     @property
     def tail(self) -> int:

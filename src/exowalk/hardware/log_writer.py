@@ -4,7 +4,8 @@ and appends CSV lines to the log file.
 Run as a script (``python log_writer.py RING CSV CAPACITY NCOLS FLUSH SPEC``: it imports only
 NumPy, not exowalk, so it starts in a fraction of a second). The ring file holds a header of four
 int64 -- ``head`` (rows committed by the loop), ``tail`` (rows written here), ``closed`` (set by
-the loop's process at the end), spare -- then ``CAPACITY x NCOLS`` float64 rows. Every ``FLUSH``
+the loop's process at the end), ``ready`` (set here once started: the loop starts after it, so
+this process's start-up is not in the loop's time) -- then ``CAPACITY x NCOLS`` float64 rows. Every ``FLUSH``
 seconds the rows ``tail .. head`` are formatted (``SPEC``: JSON with the printf line and the
 code -> name tables of text columns) and handed to the kernel with one ``os.write`` per chunk;
 ``tail`` is then advanced, which frees the rows for the loop. ``fsync`` once a second. When the
@@ -24,7 +25,7 @@ import time
 import numpy as np
 
 HEADER = 4
-HEAD, TAIL, CLOSED = 0, 1, 2
+HEAD, TAIL, CLOSED, READY = 0, 1, 2, 3
 CHUNK = 2048
 
 
@@ -78,6 +79,7 @@ def main(argv: list[str]) -> int:
     fd = os.open(csv, os.O_WRONLY | os.O_APPEND)
     parent = os.getppid()
     tail = int(hdr[TAIL])
+    hdr[READY] = 1
     last_sync = time.monotonic()
     while True:
         done = bool(hdr[CLOSED]) or os.getppid() != parent
