@@ -47,11 +47,12 @@ def _check_design(d, rules, b):
             assert _cubic_stable(J, d.K[i], b[i], d.Lambda[i], d.omega_o[i])
         assert d.routh_margin[i] > 1
         # the learning law converges over the inertia family (checked on a finer grid here)
-        w = np.linspace(1e-3, math.pi / 1e-3, 20000)
+        w = np.concatenate([np.linspace(1e-3, 20.0, 20000), np.linspace(20.0, math.pi / 1e-3, 20000)])
         g = d.Gamma[i] * d.alpha[i] / d.K[i]
         for J in (d.m_min[i] / rules.robust_inertia_ratio, d.m_max[i], d.m_max[i] * rules.robust_inertia_ratio):
             G = loop_gain(w, J, d.K[i], d.Lambda[i], b[i], 1e-3)
             assert np.max(q_gain(w, d.q_cutoff_hz[i]) * np.abs(1 - g * G * np.exp(1j * w * d.lead_s[i]))) < 1
+        assert d.learn_margin[i] > 0
         assert abs(d.phi_bound[i]) <= d.torque_limit[i]
 
 

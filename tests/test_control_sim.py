@@ -20,17 +20,22 @@ def setup():
     return cfg, plan_gait(cfg).trajectory
 
 
-def test_same_torque_in_simulation_and_stepped_by_hand(setup):
+@pytest.mark.parametrize("design", ["paper", "model"])
+def test_same_torque_in_simulation_and_stepped_by_hand(setup, design):
+    from exowalk.config import config_from_dict
     from exowalk.sim.loop import reference_table, simulate
 
-    cfg, tr = setup
-    dur = tr.periodic_start + 0.5  # across the start of learning
+    _, tr = setup
+    cfg = config_from_dict({"control": {"arc": {"design": design}}})
+    # across the start of learning; the model design applies what it learned one cycle later
+    dur = tr.periodic_start + 0.5 + (tr.period if design == "model" else 0.0)
     log = simulate(cfg, make_controller("arc", cfg, tr), tr, duration=dur, seed=3)
     assert not cfg.plant.drive.quantize  # the log holds the measured state
     QD, DQD, DDQD = reference_table(tr, log.t)
     fresh = make_controller("arc", cfg, tr)
     for k in range(len(log.t)):
         ref = Reference(q=QD[k], dq=DQD[k], ddq=DDQD[k], t=log.t[k])
+        ref.phase = tr.phase(float(log.t[k]))
         tau = fresh.step(float(log.t[k]), log.q[k].copy(), log.dq[k].copy(), ref)
         assert np.array_equal(tau, log.tau_cmd[k]), k
     assert np.array_equal(fresh.signals()["phi"], log.signals["phi"][-1])

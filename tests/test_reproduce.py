@@ -15,12 +15,14 @@ from exowalk.joints import JOINTS
 @pytest.mark.slow
 def test_reproduce_short_walk(tmp_path):
     out = tmp_path / "results"
-    r = subprocess.run([sys.executable, "-m", "exowalk", "reproduce", "--duration", "9", "--out", str(out)],
+    r = subprocess.run([sys.executable, "-m", "exowalk", "reproduce", "--duration", "9", "--long-walk", "12",
+                        "--seeds", "1", "--no-speed-change", "--out", str(out)],
                        capture_output=True, text=True, env={"MPLBACKEND": "Agg", **__import__("os").environ})
     assert r.returncode == 0, r.stderr
     for f in ("trajectory.csv", "plan.csv", "plan.json", "config.toml", "report.html",
               "compare/comparison.csv", "compare/comparison.png", "compare/pd/log.csv", "compare/arc/log.csv",
-              "plan_mbzmp.csv", "compare_motor_units/comparison.csv"):
+              "plan_mbzmp.csv", "compare_motor_units/comparison.csv", "arc_model/compare/comparison.csv",
+              "arc_model/long_walk.csv", "arc_model/model_error.csv", "arc_model/tune.json"):
         assert (out / f).is_file(), f
     cmp = pd.read_csv(out / "compare" / "comparison.csv")
     assert list(cmp.columns) == ["joint", "controller", "mae_deg", "rmse_deg"]
@@ -32,7 +34,8 @@ def test_reproduce_short_walk(tmp_path):
     assert len(imgs) >= 12
     for src in imgs:
         assert (out / src).is_file(), src
-    for fig in ("Fig. 5", "Fig. 7", "Fig. 10", "Fig. 11", "Fig. 13", "Fig. 16", "multibody", "motor-side"):
+    for fig in ("Fig. 5", "Fig. 7", "Fig. 10", "Fig. 11", "Fig. 13", "Fig. 16", "multibody", "motor-side",
+                "ARC designed for this plant", "pd-matched"):
         assert fig in html
     # every claim row ends in a verdict
     claims = html.split("Claims and measurements")[1].split("</table>")[0]

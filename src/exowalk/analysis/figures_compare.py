@@ -23,7 +23,8 @@ from exowalk.joints import JOINTS
 
 PAPER_CLAIM = {"lhp": "similar", "rhp": "similar", "lkp": "better", "rkp": "better",
                "rhr": "better", "lhr": "better"}
-COLORS = {"pd": "tab:gray", "arc": "tab:red", "arc-partial": "tab:orange",
+COLORS = {"pd": "tab:gray", "pd-matched": "tab:olive", "pd-ff": "tab:cyan", "arc-paper": "tab:brown",
+          "arc": "tab:red", "arc-partial": "tab:orange",
           "arc-noobserver": "tab:blue", "rbf": "tab:green", "arc-rlc": "tab:purple"}
 
 

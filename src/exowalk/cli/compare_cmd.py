@@ -14,11 +14,26 @@ from typing import Annotated, Optional
 import typer
 
 from exowalk.cli.app import app
-from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config,
-                                out_dir, with_plant)
+from exowalk.cli.common import (
+    ConfigOpt,
+    DurationOpt,
+    OutOpt,
+    PlantOpt,
+    SeedOpt,
+    check_duration,
+    get_config,
+    out_dir,
+    with_plant,
+)
 from exowalk.errors import ExowalkError
 
-DEFAULT_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc")
+#: the paper's controllers: PD and the ARC variants (what ``exowalk reproduce`` compares, with the
+#: paper's gains)
+PAPER_CONTROLLERS = ("pd", "arc", "arc-partial", "arc-noobserver", "rbf", "arc-rlc")
+#: ``exowalk compare``'s default: also the fair baselines and the paper's literal ARC beside the
+#: ARC of ``control.arc.design`` (the model design by default)
+DEFAULT_CONTROLLERS = ("pd", "pd-matched", "pd-ff", "arc-paper", "arc", "arc-partial", "arc-noobserver", "rbf",
+                       "arc-rlc")
 
 
 def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration: float | None = None,

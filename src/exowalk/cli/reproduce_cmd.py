@@ -3,8 +3,12 @@
 Plans the gait (files and Figs. 5-6 at the top of ``--out``), runs every controller on the
 same simulated plant, disturbances, seed and reference (``--out/compare/<controller>/``), and
 writes ``report.html`` with the counterparts of Figs. 5-16 and the paper's claims beside this
-run's numbers; then (``--units-experiment``, on by default) the same comparison with every
-controller's output read as a motor-side torque (``--out/compare_motor_units/``).
+run's numbers, all with the paper's gains (``control.arc.design = "paper"``); then
+(``--model-study``, on by default) "ARC designed for this plant", the model design against
+pd, pd-matched and pd-ff with a long walk, model errors, other seeds and a change of speed
+(``--out/arc_model/``, ``cli/model_study.py``); then (``--units-experiment``, on by default) the
+same comparison with every controller's output read as a motor-side torque
+(``--out/compare_motor_units/``).
 """
 
 from __future__ import annotations
@@ -15,8 +19,25 @@ from typing import Annotated
 import typer
 
 from exowalk.cli.app import app
-from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config, out_dir,
-                                with_plant)
+from exowalk.cli.common import (
+    ConfigOpt,
+    DurationOpt,
+    OutOpt,
+    PlantOpt,
+    SeedOpt,
+    check_duration,
+    get_config,
+    out_dir,
+    with_plant,
+)
+from exowalk.errors import ExowalkError
+
+
+def _rmse_of(csv, controller: str) -> dict:
+    import pandas as pd
+
+    df = pd.read_csv(csv)
+    return dict(df[df["controller"] == controller][["joint", "rmse_deg"]].itertuples(index=False, name=None))
 
 
 @app.command("reproduce")
@@ -28,7 +49,16 @@ def reproduce(
         "--units-experiment/--no-units-experiment",
         help="Also compare with the controllers' output read as motor-side torque.")] = True,
     ground: Annotated[bool, typer.Option(
-        "--ground/--no-ground", help="Also walk PD and the best ARC on the ground (\"Walking on the ground\").")] = True,
+        "--ground/--no-ground",
+        help="Also walk PD and the best ARC on the ground (\"Walking on the ground\").")] = True,
+    model_study: Annotated[bool, typer.Option(
+        "--model-study/--no-model-study",
+        help="Also run \"ARC designed for this plant\": the model design against pd, pd-matched, pd-ff.")] = True,
+    long_walk: Annotated[float, typer.Option("--long-walk", help="Seconds of the model design's long walk.")] = 300.0,
+    seeds: Annotated[str, typer.Option("--seeds", help="Further seeds of D_d for the model design (comma list).")]
+    = "1,2,3,4",
+    speed_change: Annotated[bool, typer.Option(
+        "--speed-change/--no-speed-change", help="Also walk the model design through a change of speed.")] = True,
     plant: PlantOpt = None,
     config: ConfigOpt = None,
 ) -> None:
@@ -40,12 +70,21 @@ def reproduce(
     from exowalk.analysis.figures_tracking import tracking_sections
     from exowalk.analysis.figures_zmp import zmp_sections
     from exowalk.analysis.report import Section, write_report
-    from exowalk.cli.compare_cmd import DEFAULT_CONTROLLERS, run_comparison
+    from exowalk.cli.compare_cmd import PAPER_CONTROLLERS, run_comparison
     from exowalk.config import config_to_toml
     from exowalk.planning import plan_gait, write_plan
 
     check_duration(duration)
+    if not (long_walk > 0 and long_walk <= 3600):
+        raise ExowalkError("--long-walk", f"must be in (0, 3600] s, got {long_walk}")
+    try:
+        seed_list = [int(x) for x in seeds.split(",") if x.strip()]
+    except ValueError:
+        raise ExowalkError("--seeds", f"must be a comma-separated list of integers, got {seeds!r}") from None
     cfg = with_plant(get_config(config), plant)
+    # the literal reproduction judges the paper's own gains; the model design has its own section
+    paper_cfg = cfg.model_copy(deep=True)
+    paper_cfg.control.arc.design = "paper"
     folder = out_dir(out)
     t0 = time.perf_counter()
     config_toml = config_to_toml(cfg)
@@ -62,33 +101,50 @@ def reproduce(
 
     sections.append(animation_section(folder, cfg))  # walk_plan.gif: one cycle, small
     cmp_dir = folder / "compare"
-    results = run_comparison(cfg, out_dir(cmp_dir), DEFAULT_CONTROLLERS, duration, seed, figures=True,
+    results = run_comparison(paper_cfg, out_dir(cmp_dir), PAPER_CONTROLLERS, duration, seed, figures=True,
                              echo=typer.echo, logs="main")
     for name in ("pd", "arc"):
         sections += tracking_sections(cmp_dir / name, name, folder)
     sections += learning_sections(cmp_dir / "arc", "arc", folder)
     sections += compare_sections(cmp_dir, folder)
     sections.insert(0, claims_section(folder, cmp_dir))
+    if model_study and cfg.control.output_scale == 1.0:
+        from exowalk.analysis.section_arc_model import arc_model_section
+        from exowalk.cli.model_study import run_model_study
+
+        typer.echo("ARC designed for this plant: pd, pd-matched, pd-ff, arc-paper, arc (model design)")
+        study = out_dir(folder / "arc_model")
+        run_model_study(cfg, study, duration, seed, long_walk=long_walk, seeds=seed_list,
+                        speed_change=speed_change, echo=typer.echo)
+        section, claim_rows = arc_model_section(study, folder)
+        sections.insert(1, section)
+        sections[0].tables[0].rows += claim_rows
+        results = {**results, "arc-model": {"joints": {
+            j: {"rmse_deg": float(v)} for j, v in _rmse_of(study / "compare" / "comparison.csv", "arc").items()}}}
     if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
         from exowalk.analysis.figures_ground import ground_sections
-        from exowalk.cli.simulate_cmd import best_arc, walk_on_ground
-
+        from exowalk.cli.simulate_cmd import best_arc, ground_sweep, walk_on_ground
         from exowalk.errors import ExowalkError
 
-        names = ["pd", best_arc(results)]
+        best = best_arc(results)
+        names = ["pd", "arc" if best == "arc-model" else best]
+        ground_cfg = cfg if best == "arc-model" else paper_cfg
         try:
-            walk_on_ground(cfg, out_dir(folder / "ground"), names, duration, seed, echo=typer.echo)
+            walk_on_ground(ground_cfg, out_dir(folder / "ground"), names, duration, seed, echo=typer.echo)
+            ground_sweep(cfg, folder / "ground", "pd", duration=duration, seed=seed, echo=typer.echo)
             sections += ground_sections({n: folder / "ground" / n for n in names}, folder, note=[
-                f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]})."])
+                f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]})."],
+                sweep_csv=folder / "ground" / "ground_sweep.csv")
         except ExowalkError as err:  # e.g. no plan the drives can execute on the ground
             typer.echo(f"walking on the ground: not run: {err}", err=True)
             sections.append(Section("Walking on the ground", text=[f"Not run: {err}"]))
     if units_experiment and cfg.control.output_scale == 1.0:
         scale = cfg.plant.drive.ratio * cfg.plant.drive.efficiency
-        motor_cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"output_scale": scale})})
+        motor_cfg = paper_cfg.model_copy(deep=True)
+        motor_cfg.control.output_scale = scale
         typer.echo(f"units experiment: controller output read as motor-side torque (x{scale:g})")
         mot_dir = out_dir(folder / "compare_motor_units")
-        run_comparison(motor_cfg, mot_dir, DEFAULT_CONTROLLERS, duration, seed, figures=True,
+        run_comparison(motor_cfg, mot_dir, PAPER_CONTROLLERS, duration, seed, figures=True,
                        echo=typer.echo, logs="none")
         for sec in compare_sections(mot_dir, folder):
             sec.title = f"An experiment on units: the same comparison with joint torque = {scale:g} x tau"

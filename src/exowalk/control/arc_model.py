@@ -28,7 +28,9 @@ docs/tuning.md and an entry of docs/interpretation.md ("beyond the paper"):
   output moves into the memory: what repeats belongs to Q1 (the learning), only what does not
   to Q2 (the observer). The memory is a ring over absolute bin positions (cycle B + p) of
   B + M + L + 2 rows, so the read one cycle back never meets a row this cycle overwrote;
-  a position skipped by a faster gait is filled with the same correction.
+  a position skipped by a faster gait is filled with the same correction. The memory acts only
+  where the reference is on the periodic gait (``ref.phase >= 0``); where it leaves it (a stop
+  into standing on the runtime) the learned torque fades out over 0.5 s, and back in.
 - **RBF inputs normalised** to [-1, 1] over the plan (x_n = (x - offset) scale), by default the
   desired state x = [q_d, dq_d, ddq_d] (``rbf_input``; the paper's input uses the measured dq
   and a filtered ddq, which turns the fitted model into a noisy acceleration feedback), the weights
@@ -71,8 +73,9 @@ MEM_TIME, MEM_PHASE = 0, 1
 # -- the state layout ------------------------------------------------------------------------
 ST_ROWS = ("R_hat", "dq_prev", "ddq", "last_write")
 ST_RHAT, ST_DQPREV, ST_DDQ, ST_LASTW = range(len(ST_ROWS))
-MISC = ("started", "t_start", "last_pos", "cycle", "last_x")
-M_STARTED, M_TSTART, M_LASTPOS, M_CYCLE, M_LASTX = range(len(MISC))
+MISC = ("started", "t_start", "last_pos", "cycle", "last_x", "weight")
+M_STARTED, M_TSTART, M_LASTPOS, M_CYCLE, M_LASTX, M_WEIGHT = range(len(MISC))
+FADE_S = 0.5  # the learned torque fades in / out over this time where the gait phase starts / ends
 TMP = ("e", "de", "z", "v", "a", "s", "md", "mdot", "h", "nn", "phi", "raw", "upd")
 T_E, T_DE, T_Z, T_V, T_A, T_S, T_MD, T_MDOT, T_H, T_NN, T_PHI, T_RAW, T_UPD = range(len(TMP))
 SIGNALS = ("phi", "tau2", "qhat2", "beta_norm", "z", "vf", "zkz", "dphi", "nn", "tau_saturated")
@@ -87,7 +90,7 @@ class ARCModelParams:
     flags: np.ndarray  # (len(FLAGS),) int64
     scalars: np.ndarray  # (len(SCALARS),)
     lead: np.ndarray  # (n,) int64: learning lead [bins]
-    taps: np.ndarray  # (n, 2 half + 1): the Q filter
+    taps: np.ndarray  # (2 half + 1, n): the Q filter, tap m of joint i at [m, i]
     centres: np.ndarray  # (3n, l): normalised RBF centres, node index last
     norm: np.ndarray  # (3, 3n): offset, scale, [1/(2 var), 0...]
     beta0: np.ndarray  # (n, l): initial weights (the leak's target)
@@ -106,7 +109,7 @@ def pack_params(*, Lambda, K, alpha, Gamma, K_d, phi_bound, torque_limit, Phi, r
                  (R_PHI_LO, -np.asarray(phi_bound)), (R_PHI_HI, phi_bound), (R_TMAX, torque_limit),
                  (R_PHI, Phi), (R_RHO, rho), (R_TRANSFER, transfer)):
         rows[r] = v
-    half = (taps.shape[1] - 1) // 2
+    half = (taps.shape[1] - 1) // 2  # taps come as (n, 2 half + 1), one row per joint
     flags = np.zeros(len(FLAGS), dtype=np.int64)
     flags[F_LAW], flags[F_OBS], flags[F_RBF], flags[F_MEM] = law, int(observer), int(rbf), memory
     flags[F_BINS], flags[F_HALF], flags[F_DDQ], flags[F_RBFIN] = bins, half, ddq_mode, rbf_input
@@ -115,7 +118,7 @@ def pack_params(*, Lambda, K, alpha, Gamma, K_d, phi_bound, torque_limit, Phi, r
     norm = np.zeros((3, 3 * n))
     norm[0], norm[1], norm[2, 0] = offset, scale, inv_2var
     return ARCModelParams(rows=rows, flags=flags, scalars=scalars, lead=np.asarray(lead_bins, dtype=np.int64),
-                          taps=np.ascontiguousarray(taps, dtype=np.float64),
+                          taps=np.ascontiguousarray(np.asarray(taps, dtype=np.float64).T),
                           centres=np.ascontiguousarray(centres, dtype=np.float64), norm=norm,
                           beta0=np.ascontiguousarray(beta0, dtype=np.float64),
                           md_desc=np.ascontiguousarray(md_desc, dtype=np.int64),
@@ -206,8 +209,9 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
     if law != LAW_NONE and flags[F_MEM] == MEM_PHASE and not (phase < 1.0):  # NaN too
         fault = True
     pos = -1
-    if not fault and law != LAW_NONE:
+    if not fault and law != LAW_NONE and phase >= 0.0:  # the memory acts on the periodic gait only
         pos = _position(t, phase, flags, scalars, misc)
+    w_learn = misc[M_WEIGHT]
 
     if not fault:
         if misc[M_STARTED] == 0.0:  # first tick: start the filters and the observer
@@ -248,21 +252,25 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
                 nn[i] = 0.0
         # the learned torque: the memory one cycle back through the Q filter
         for i in range(n):
-            acc = 0.0
-            if pos >= 0:
-                base = pos - bins - half
-                for m in range(2 * half + 1):
-                    hm = taps[i, m]
-                    if hm != 0.0:
-                        r = (base + m) % n_mem
-                        acc += hm * mem[r, i]
-                if law == LAW_PARTIAL:
-                    acc = sat(acc, phi_lo[i], phi_hi[i])
-            phi[i] = acc
+            phi[i] = 0.0
+        if pos >= 0:
+            r = (pos - bins - half) % n_mem
+            for m in range(2 * half + 1):  # rows of the memory are contiguous: joints innermost
+                for i in range(n):
+                    phi[i] += taps[m, i] * mem[r, i]
+                r += 1
+                if r == n_mem:
+                    r = 0
+            if law == LAW_PARTIAL:
+                for i in range(n):
+                    phi[i] = sat(phi[i], phi_lo[i], phi_hi[i])
+        # off the periodic gait (a stop, standing) the learned torque fades out, and back in
+        step_w = dt / FADE_S
+        w_learn = min(w_learn + step_w, 1.0) if pos >= 0 else max(w_learn - step_w, 0.0)
         for i in range(n):
             qh = R_hat[i] + K_d[i] * dq[i] if use_obs != 0 else 0.0
             sig[G_QHAT2, i] = qh
-            sig[G_TAU2, i] = -phi[i] * s_vec[i]                             # (34)
+            sig[G_TAU2, i] = -w_learn * phi[i] * s_vec[i]                   # (34)
             raw[i] = -K[i] * z[i] - nn[i] + sig[G_TAU2, i] - qh             # (48), (56)
             if not (abs(raw[i]) < 1e300):
                 fault = True
@@ -276,6 +284,7 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
         return
 
     # commit: torque
+    misc[M_WEIGHT] = w_learn
     for i in range(n):
         r = raw[i]
         if r > tau_max[i]:
@@ -331,7 +340,7 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
     if use_obs != 0:
         for i in range(n):
             p_hat = nn[i] - h[i]
-            R_hat[i] -= dt * K_d[i] / md[i] * (p_hat + tau[i] + phi[i] * s_vec[i] + sig[G_QHAT2, i])
+            R_hat[i] -= dt * K_d[i] / md[i] * (p_hat + tau[i] - sig[G_TAU2, i] + sig[G_QHAT2, i])
     for i in range(n):
         ddq_f[i] = a[i]
         dq_prev[i] = dq[i]
@@ -353,7 +362,7 @@ class ARCModelController:
 
     def __init__(self, params: ARCModelParams, *, name: str = "arc", design=None):
         n = params.rows.shape[1]
-        if params.taps.shape[0] != n or params.md_coef.shape[0] != n:
+        if params.taps.shape[1] != n or params.md_coef.shape[0] != n:
             raise ExowalkError("control.arc.model", "parameter arrays disagree on the number of joints")
         self.name = name
         self.params = params

@@ -20,10 +20,13 @@ plan, b the drive's viscous friction, tau_max its limit, dt the controller perio
    ``Gamma alpha = gamma K``; gamma = 1 - learn_reduction^(1 / learn_cycles) (0.684: 1 % in 4
    cycles). The filter's cut-off passes ``learn_energy`` (99.9 %) of the energy of the repeating
    error the feedback alone would leave (the nominal tau_ID along the cycle through the loop
-   z / tau); the lead cancels the loop's phase at the cut-off, ``lead = -arg G(j w_c) / w_c``.
+   z / tau), and is never below the loop's own f_n (a narrower filter costs taps and buys
+   nothing the feedback does not already give); the lead cancels the loop's phase at the cut-off, ``lead = -arg G(j w_c) / w_c``.
    Convergence (the robustness condition of iterative learning control) is checked over
    frequency for a true inertia J in {M / r, M, r M}: ``max_w |Q(jw)| |1 - gamma G_J(jw) e^{jw lead}|
-   < 1`` with ``G_J = K (s + Lambda) e^{-s dt} / (J s^2 + (K + b) s + K Lambda)``.
+   < 1`` with ``G_J = K (s + Lambda) e^{-s dt} / (J s^2 + (K + b) s + K Lambda)``; where it fails
+   by the margin 0.02 the cut-off is narrowed (x0.85 at a time, the lead re-derived), then gamma
+   lowered, until it holds.
    |phi_hat| <= phi_share tau_max (the bound of eq. 31).
 3. **Observer** (51)-(55) with the model's M_d(q): Q2_tilde decays at K_d / M_d. Substituted
    into the loop it adds an integral of the error; Routh on ``J s^3 + (K + b) s^2 + K Lambda s +
@@ -47,6 +50,7 @@ import numpy as np
 from exowalk.errors import ExowalkError
 
 FREQ_POINTS = 4000  # frequency grid of the robustness check
+LEARN_MARGIN = 0.02  # the derived design keeps max |Q (1 - gamma G e^{jw lead})| <= 1 - this
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,20 +156,37 @@ def derive(rules, *, m_min: np.ndarray, m_max: np.ndarray, torque_limit: np.ndar
     if rules.Lambda is not None:
         Lam = np.asarray(rules.Lambda, float)
     gamma = 1.0 - rules.learn_reduction ** (1.0 / rules.learn_cycles)
-    Gamma = gamma * K / alpha if rules.Gamma is None else np.asarray(rules.Gamma, float)
+    Gamma = gamma * K / alpha if rules.Gamma is None else np.asarray(rules.Gamma, float).copy()
     phi_bound = rules.phi_share * lim if rules.phi_bound is None else np.asarray(rules.phi_bound, float)
-    omega = np.linspace(1e-3, math.pi / dt, FREQ_POINTS)
+    omega = np.logspace(-3.0, math.log10(math.pi / dt), FREQ_POINTS)  # resolves the narrowest Q filter
     cut, lead, margin = np.zeros(n), np.zeros(n), np.zeros(n)
     r = rules.robust_inertia_ratio
     for i in range(n):
-        cut[i] = (_cutoff_by_energy(tau_cycle[:, i], dt, m_max[i], K[i], Lam[i], b[i], rules.learn_energy)
+        f_n = math.sqrt(K[i] * Lam[i] / m_max[i]) / (2.0 * math.pi)
+        cut[i] = (max(_cutoff_by_energy(tau_cycle[:, i], dt, m_max[i], K[i], Lam[i], b[i], rules.learn_energy), f_n)
                   if rules.q_cutoff_hz is None else rules.q_cutoff_hz[i])
         wc = 2.0 * math.pi * cut[i]
         lead[i] = (-float(np.angle(loop_gain(np.array([wc]), m_max[i], K[i], Lam[i], b[i], dt))[0]) / wc
                    if rules.lead_s is None else rules.lead_s[i])
         g_i = float(Gamma[i] * alpha[i] / K[i])  # the per-cycle ratio this joint really has
-        worst = max(learning_check(omega, cut[i], lead[i], g_i, J, K[i], Lam[i], b[i], dt)
-                    for J in (m_min[i] / r, m_max[i], m_max[i] * r))
+
+        def worst_of(c, ld, g):
+            return max(learning_check(omega, c, ld, g, J, K[i], Lam[i], b[i], dt)
+                       for J in (m_min[i] / r, m_max[i], m_max[i] * r))
+
+        worst = worst_of(cut[i], lead[i], g_i)
+        derived = rules.q_cutoff_hz is None and rules.lead_s is None and rules.Gamma is None
+        tries = 0
+        while derived and worst > 1.0 - LEARN_MARGIN and tries < 40:  # narrow Q (then lower gamma) until it holds
+            tries += 1
+            if tries <= 20:
+                cut[i] *= 0.85
+                wc = 2.0 * math.pi * cut[i]
+                lead[i] = -float(np.angle(loop_gain(np.array([wc]), m_max[i], K[i], Lam[i], b[i], dt))[0]) / wc
+            else:
+                g_i *= 0.8
+                Gamma[i] = g_i * K[i] / alpha[i]
+            worst = worst_of(cut[i], lead[i], g_i)
         margin[i] = 1.0 - worst
     w_o = rules.observer_ratio * w_n
     K_d = w_o * m_min if rules.K_d is None else np.asarray(rules.K_d, float)
