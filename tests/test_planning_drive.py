@@ -139,3 +139,12 @@ def test_weight_support_share_lowers_the_stance_torque():
     assert p5.meta["drive_limits"]["torque_weight_support"] == 0.5
     for j in ("lhr", "rhr", "lkp", "rkp"):
         assert t5[j]["peak_nm"] < t0[j]["peak_nm"]
+
+
+def test_plan_key_sees_the_drive_not_the_seed():
+    from exowalk.planning.drive_limits import plan_key
+
+    base = plan_key(ExowalkConfig())
+    assert plan_key(config_from_dict({"plant": {"seed": 7}})) == base
+    assert plan_key(config_from_dict({"plant": {"drive": {"max_motor_speed_rpm": 4000.0}}})) != base
+    assert plan_key(config_from_dict({"plant": {"condition": "ground"}})) != base

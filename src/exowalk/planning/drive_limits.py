@@ -66,6 +66,19 @@ def correction_wanted(cfg: ExowalkConfig) -> bool:
     return want
 
 
+# plant fields the plan does not depend on (the simulation's own settings)
+_NOT_PLANNING = ("seed", "disturbance", "integrator", "timestep")
+
+
+def plan_key(cfg: ExowalkConfig) -> str:
+    """JSON of what the plan depends on: the gait, the body and the plant without its
+    simulation settings (seed, disturbance, integrator, timestep). Callers that cache plans
+    key them on this."""
+    plant = {k: v for k, v in cfg.plant.model_dump(mode="json").items() if k not in _NOT_PLANNING}
+    return json.dumps({"gait": cfg.gait.model_dump(mode="json"), "body": cfg.body.model_dump(mode="json"),
+                       "plant": plant}, sort_keys=True)
+
+
 @lru_cache(maxsize=8)
 def _walking_model(key: str):
     from exowalk.config import config_from_dict
@@ -78,8 +91,9 @@ def walking_model_for(cfg: ExowalkConfig):
     """The free-floating model of ``cfg`` (cached per body + plant), None for a user's model."""
     if cfg.plant.user_model is not None:
         return None
-    return _walking_model(json.dumps({"body": cfg.body.model_dump(mode="json"),
-                                      "plant": cfg.plant.model_dump(mode="json")}, sort_keys=True))
+    d = json.loads(plan_key(cfg))
+    d.pop("gait")
+    return _walking_model(json.dumps(d, sort_keys=True))
 
 
 # ---------------------------------------------------------------- the torque check
@@ -223,6 +237,7 @@ def _stretch_for(cfg: ExowalkConfig, factor: float) -> float:
 
 def _scaled_step(cfg: ExowalkConfig, T_new: float) -> dict:
     s = cfg.gait.initial_step
+    assert s.t_X is not None and s.t_Z is not None  # StepConfig fills them from T_S
     f = T_new / s.T_S
     return {"initial_step.T_S": T_new, "initial_step.t_X": s.t_X * f, "initial_step.t_Z": s.t_Z * f}
 
@@ -321,8 +336,8 @@ def _slow_cycle(cfg, plan_fn, vlim, notes, p=None):
 
 @lru_cache(maxsize=32)
 def _retimed(key: str, vlim: float, correct: bool, plan_literal):
-    """Steps 1-3 (cached per config: the search plans the walk a few times). Returns the
-    retimed config and the notes, as JSON."""
+    """Steps 1-3 (cached per :func:`plan_key`: the search plans the walk a few times).
+    Returns the retimed gait and the notes, as JSON."""
     from exowalk.config import config_from_dict
 
     cfg = config_from_dict(json.loads(key))
@@ -342,7 +357,7 @@ def _retimed(key: str, vlim: float, correct: bool, plan_literal):
             cfg, p = _slow_start(cfg, plan_fn, vlim, notes, scale=1.0, p=p)
             if len(notes) == before:
                 break
-    return json.dumps(cfg.model_dump(mode="json")), json.dumps(notes)
+    return json.dumps(cfg.gait.model_dump(mode="json")), json.dumps(notes)
 
 
 def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
@@ -361,9 +376,12 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     notes: list = []
     run = cfg
     if enforce:
-        key, nj = _retimed(json.dumps(cfg.model_dump(mode="json"), sort_keys=True), vlim, correct,
-                           plan_literal)
-        run, notes = config_from_dict(json.loads(key)), json.loads(nj)
+        gj, nj = _retimed(plan_key(cfg), vlim, correct, plan_literal)
+        notes = json.loads(nj)
+        if notes:
+            full = cfg.model_dump(mode="json")
+            full["gait"] = json.loads(gj)
+            run = config_from_dict(full)
     plan = plan_literal(run, tile, wm, correct)
     ground = condition(cfg) == "ground"
     torques = torque_check(run, wm, plan) if (ground and wm is not None) else None

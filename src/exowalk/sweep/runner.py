@@ -2,7 +2,8 @@
 
 A job is a plain dict (``job``: its number, ``params``: the point's token texts, ``controller``,
 ``config``: the point's config as a JSON-able dict, ``duration``); ``run_job`` plans the gait
-(cached per distinct ``gait`` + ``body`` config inside each worker process), builds the
+(cached per distinct ``gait`` + ``body`` + ``plant`` config, ``planning.drive_limits.plan_key``,
+inside each worker process), builds the
 controller, simulates and returns a small dict of metrics: per joint MAE, RMSE and max |e| in
 degrees, at-limit and saturated ticks; their mean (sum for ticks) over the joints; wall time.
 An exception inside a job is caught and returned as ``status: "error"`` with its text, so one
@@ -28,7 +29,6 @@ Backends:
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import os
 import threading
@@ -45,8 +45,11 @@ _PLAN_CACHE_MAX = 8
 
 
 def _plan(cfg):
-    """``plan_gait(cfg).trajectory``, cached per distinct gait + body config in this process."""
-    key = json.dumps([cfg.gait.model_dump(mode="json"), cfg.body.model_dump(mode="json")], sort_keys=True)
+    """``plan_gait(cfg).trajectory``, cached per distinct gait + body + plant (the drive check,
+    the ground correction; not its simulation settings) in this process."""
+    from exowalk.planning.drive_limits import plan_key
+
+    key = plan_key(cfg)
     traj = _PLAN_CACHE.get(key)
     if traj is None:
         from exowalk.planning import plan_gait
