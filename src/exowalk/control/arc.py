@@ -42,6 +42,7 @@ All state is preallocated; one numba kernel does the whole tick without allocati
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -57,21 +58,72 @@ from exowalk.errors import ExowalkError
 from exowalk.reference import Reference
 
 LAW_NONE, LAW_FULL, LAW_PARTIAL = 0, 1, 2
+MEM_TIME, MEM_PHASE = 0, 1
 FAULT_BOUND = 1e6  # rad, rad/s, rad/s^2: any measurement beyond is a sensor fault
 
-# rows of the parameter matrix P (n_params, n)
-P_LAMBDA, P_AK, P_ALPHA, P_GAMMA, P_KD, P_PHI_LO, P_PHI_HI, P_TLIM, P_PHI, P_RHO = range(10)
-# entries of the scalar parameter vector S
-(S_DT, S_INV2VAR, S_DDQ_GAIN, S_NINT, S_FRAC, S_TLEARN, S_LAW, S_OBS, S_RBF, S_SMODE, S_DDQMODE,
- S_MEM) = range(12)
-MEM_TIME, MEM_PHASE = 0, 1
-# rows of the state matrix (4, n); row ST_MISC holds [started, t_start, 0...]
-ST_RHAT, ST_DQPREV, ST_DDQ, ST_MISC = range(4)
-# rows of the scratch matrix
-(T_E, T_DE, T_Z, T_V, T_MD, T_MDDOT, T_H, T_NN, T_PHIT, T_S, T_PHAT, T_Q1, T_RAW, T_A) = range(14)
-# rows of the signal matrix
+# -- the parameter layout: declared here, packed by ``pack_params`` --------------------------
+ROWS = ("Lambda", "K", "alpha", "Gamma", "K_d", "phi_lo", "phi_hi", "tau_max", "Phi", "rho")
+R_LAMBDA, R_K, R_ALPHA, R_GAMMA, R_KD, R_PHI_LO, R_PHI_HI, R_TMAX, R_PHI, R_RHO = range(len(ROWS))
+FLAGS = ("law", "observer", "rbf", "s_mode", "ddq_mode", "memory", "n_int")  # integers
+F_LAW, F_OBS, F_RBF, F_SMODE, F_DDQ, F_MEM, F_NINT = range(len(FLAGS))
+S_TIME, S_Z = 0, 1  # s_mode: s(t_run) or s(z_i)
+DDQ_FILTERED, DDQ_REFERENCE = 0, 1
+SCALARS = ("dt", "inv_2var", "ddq_gain", "frac", "t_learn")
+S_DT, S_INV2VAR, S_DDQ_GAIN, S_FRAC, S_TLEARN = range(len(SCALARS))
+# -- the state layout: ``ARCState`` ------------------------------------------------------------
+ST_ROWS = ("R_hat", "dq_prev", "ddq")
+ST_RHAT, ST_DQPREV, ST_DDQ = range(len(ST_ROWS))
+MISC = ("started", "t_start")
+M_STARTED, M_TSTART = range(len(MISC))
+TMP = ("e", "de", "z", "v", "md", "mdot", "h", "nn", "phi_T", "s", "p_hat", "q1", "raw", "a")
+T_E, T_DE, T_Z, T_V, T_MD, T_MDDOT, T_H, T_NN, T_PHIT, T_S, T_PHAT, T_Q1, T_RAW, T_A = range(len(TMP))
 SIGNALS = ("phi", "tau2", "qhat2", "beta_norm", "z", "vf", "zkz", "dphi", "nn", "tau_saturated")
-G_PHI, G_TAU2, G_QHAT2, G_BNORM, G_Z, G_VF, G_ZKZ, G_DPHI, G_NN, G_SAT, G_FAULT = range(11)
+G_PHI, G_TAU2, G_QHAT2, G_BNORM, G_Z, G_VF, G_ZKZ, G_DPHI, G_NN, G_SAT, G_FAULT = range(len(SIGNALS) + 1)
+
+
+@dataclass(frozen=True, eq=False)
+class ARCParams:
+    """What the kernel reads and never writes (the controller's *model*)."""
+
+    rows: np.ndarray  # (len(ROWS), n)
+    flags: np.ndarray  # (len(FLAGS),) int64
+    scalars: np.ndarray  # (len(SCALARS),)
+    centres: np.ndarray  # (3n, l): RBF centres, node index last
+
+
+def pack_params(cfg: ARCConfig, *, dt: float, t_learn: float, n_int: int, frac: float, law: int, observer: bool,
+                rbf: bool, memory: int, torque_limit: np.ndarray, centres: np.ndarray) -> ARCParams:
+    """The paper's gains of ``cfg`` in the layout above (the one place that knows it)."""
+    n = len(cfg.Lambda)
+    a = np.asarray(cfg.alpha, dtype=np.float64)
+    rows = np.zeros((len(ROWS), n))
+    for r, v in ((R_LAMBDA, cfg.Lambda), (R_K, np.asarray(cfg.kappa) / a), (R_ALPHA, a), (R_GAMMA, cfg.Gamma),
+                 (R_KD, cfg.K_d), (R_PHI_LO, cfg.phi_min), (R_PHI_HI, cfg.phi_max), (R_TMAX, torque_limit),
+                 (R_PHI, cfg.Phi), (R_RHO, cfg.rho)):
+        rows[r] = v
+    flags = np.zeros(len(FLAGS), dtype=np.int64)
+    flags[F_LAW], flags[F_OBS], flags[F_RBF] = law, int(observer), int(rbf)
+    flags[F_SMODE] = S_TIME if cfg.s_signal == "time" else S_Z
+    flags[F_DDQ] = DDQ_FILTERED if cfg.ddq_source == "filtered" else DDQ_REFERENCE
+    flags[F_MEM], flags[F_NINT] = memory, n_int
+    tau_f = 1.0 / (2.0 * math.pi * cfg.ddq_cutoff_hz)
+    scalars = np.zeros(len(SCALARS))
+    scalars[S_DT], scalars[S_INV2VAR], scalars[S_DDQ_GAIN] = dt, 1.0 / (2.0 * cfg.variance), dt / (tau_f + dt)
+    scalars[S_FRAC], scalars[S_TLEARN] = frac, t_learn
+    return ARCParams(rows=rows, flags=flags, scalars=scalars, centres=np.ascontiguousarray(centres.T))
+
+
+class ARCState:
+    """What the kernel writes (the *data*): filters, observer, weights, scratch, signals."""
+
+    def __init__(self, n: int, nodes: int):
+        self.st = np.zeros((len(ST_ROWS), n))
+        self.misc = np.zeros(len(MISC))
+        self.beta = np.empty((n, nodes))  # beta_i as rows
+        self.tmp = np.zeros((len(TMP), n))
+        self.wx = np.zeros(3 * n + nodes)  # [x (3n) | w (l)]
+        self.tau = np.zeros(n)
+        self.sig = np.zeros((len(SIGNALS) + 1, n))
 
 
 @njit(cache=True)
@@ -84,27 +136,27 @@ def _bad(x: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def _learn_tick(t: float, S: np.ndarray) -> int:
+def _learn_tick(t: float, law: int, t_learn: float, dt: float) -> int:
     """Tick index since t_learn, or -1 before it (or when there is no repetitive law)."""
-    if S[S_LAW] == LAW_NONE:
+    if law == LAW_NONE:
         return -1
-    rel = (t - S[S_TLEARN]) / S[S_DT]
+    rel = (t - t_learn) / dt
     if rel < -0.5:
         return -1
     return int(math.floor(rel + 0.5))
 
 
 @njit(cache=True)
-def _mem_get(S, mem, k, pbuf, pstamp, pstate, x, out):
-    if S[S_MEM] == MEM_PHASE:
+def _mem_get(mem_mode, mem, k, n_int, frac, pbuf, pstamp, pstate, x, out):
+    if mem_mode == MEM_PHASE:
         phase_read(pbuf, pstamp, x, pstate[PM_CYCLE], out)
     else:
-        mem_read(mem, k, int(S[S_NINT]), S[S_FRAC], out)
+        mem_read(mem, k, n_int, frac, out)
 
 
 @njit(cache=True)
-def _mem_put(S, mem, k, pbuf, pstamp, pstate, x, value):
-    if S[S_MEM] == MEM_PHASE:
+def _mem_put(mem_mode, mem, k, pbuf, pstamp, pstate, x, value):
+    if mem_mode == MEM_PHASE:
         phase_write(pbuf, pstamp, x, pstate[PM_CYCLE], value)
     else:
         mem_write(mem, k, value)
@@ -112,70 +164,75 @@ def _mem_put(S, mem, k, pbuf, pstamp, pstate, x, value):
 
 @njit(cache=True)
 def arc_step_kernel(
-    t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray,
-    P: np.ndarray, S: np.ndarray, C: np.ndarray, beta: np.ndarray, mem: np.ndarray,
-    st: np.ndarray, tmp: np.ndarray, wx: np.ndarray, tau: np.ndarray, sig: np.ndarray,
-    phase: float, pbuf: np.ndarray, pstamp: np.ndarray, pstate: np.ndarray,
+    t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray, phase: float,
+    rows: np.ndarray, flags: np.ndarray, scalars: np.ndarray, C: np.ndarray,
+    mem: np.ndarray, pbuf: np.ndarray, pstamp: np.ndarray, pstate: np.ndarray,
+    beta: np.ndarray, st: np.ndarray, misc: np.ndarray, tmp: np.ndarray, wx: np.ndarray,
+    tau: np.ndarray, sig: np.ndarray,
 ) -> None:
     """One controller tick (see the module docstring); writes ``tau`` and ``sig``.
 
-    ``phase`` and the ``PhaseMemory`` arrays are used only with ``S[S_MEM] == MEM_PHASE``."""
+    ``phase`` and the ``PhaseMemory`` arrays are used only with the phase memory."""
     n = tau.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or qd.shape[0] != n or dqd.shape[0] != n or ddqd.shape[0] != n:
         raise ValueError("q, dq and the reference must have one value per joint")
-    dt = S[S_DT]
-    law = int(S[S_LAW])
+    # the parameters by name
+    Lam, K, alpha, Gamma, K_d = rows[R_LAMBDA], rows[R_K], rows[R_ALPHA], rows[R_GAMMA], rows[R_KD]
+    phi_lo, phi_hi, tau_max, Phi, rho = rows[R_PHI_LO], rows[R_PHI_HI], rows[R_TMAX], rows[R_PHI], rows[R_RHO]
+    law, use_obs, use_rbf, mem_mode = flags[F_LAW], flags[F_OBS], flags[F_RBF], flags[F_MEM]
+    n_int = flags[F_NINT]
+    dt, frac = scalars[S_DT], scalars[S_FRAC]
+    R_hat, dq_prev, ddq_f = st[ST_RHAT], st[ST_DQPREV], st[ST_DDQ]
+    e, de, z, v, a, s_vec = tmp[T_E], tmp[T_DE], tmp[T_Z], tmp[T_V], tmp[T_A], tmp[T_S]
+    md, nn, phit, raw = tmp[T_MD], tmp[T_NN], tmp[T_PHIT], tmp[T_RAW]
+
     t_ok = abs(t) < 1e12
     x_ph = 0.0
     phase_bad = False
-    if S[S_MEM] == MEM_PHASE:  # learning wherever the reference has a gait phase
+    if mem_mode == MEM_PHASE:  # learning wherever the reference has a gait phase
         phase_bad = law != LAW_NONE and not (phase < 1.0)  # NaN too; unused without a law
         k = 0 if (law != LAW_NONE and not phase_bad and phase >= 0.0) else -1
         if k >= 0:
             x_ph = phase_position(phase, pbuf.shape[1], pstate)
     else:
-        k = _learn_tick(t, S) if t_ok else -1
-    phit = tmp[T_PHIT]
+        k = _learn_tick(t, law, scalars[S_TLEARN], dt) if t_ok else -1
     fault = not t_ok or phase_bad or _bad(q) or _bad(dq) or _bad(qd) or _bad(dqd) or _bad(ddqd)
 
     if not fault:
-        if st[ST_MISC, 0] == 0.0:  # first tick: start the filters and the observer
-            st[ST_MISC, 0] = 1.0
-            st[ST_MISC, 1] = t
+        if misc[M_STARTED] == 0.0:  # first tick: start the filters and the observer
+            misc[M_STARTED] = 1.0
+            misc[M_TSTART] = t
             for i in range(n):
-                st[ST_DQPREV, i] = dq[i]
-                st[ST_DDQ, i] = 0.0
-                st[ST_RHAT, i] = -P[P_KD, i] * dq[i]
-        t_run = t - st[ST_MISC, 1]
-        e, de, z, v = tmp[T_E], tmp[T_DE], tmp[T_Z], tmp[T_V]
-        a, s_vec = tmp[T_A], tmp[T_S]
+                dq_prev[i] = dq[i]
+                ddq_f[i] = 0.0
+                R_hat[i] = -K_d[i] * dq[i]
+        t_run = t - misc[M_TSTART]
         for i in range(n):
             e[i] = q[i] - qd[i]
             de[i] = dq[i] - dqd[i]
-            z[i] = P[P_LAMBDA, i] * e[i] + de[i]                     # (19)
-            v[i] = -ddqd[i] + P[P_LAMBDA, i] * de[i]                 # (21)
-            if S[S_DDQMODE] == 0.0:
-                a[i] = st[ST_DDQ, i] + S[S_DDQ_GAIN] * ((dq[i] - st[ST_DQPREV, i]) / dt - st[ST_DDQ, i])
+            z[i] = Lam[i] * e[i] + de[i]                                     # (19)
+            v[i] = -ddqd[i] + Lam[i] * de[i]                                 # (21)
+            if flags[F_DDQ] == DDQ_FILTERED:
+                a[i] = ddq_f[i] + scalars[S_DDQ_GAIN] * ((dq[i] - dq_prev[i]) / dt - ddq_f[i])
             else:
                 a[i] = ddqd[i]
-            s_vec[i] = s_fn(t_run) if S[S_SMODE] == 0.0 else s_fn(z[i])
+            s_vec[i] = s_fn(t_run) if flags[F_SMODE] == S_TIME else s_fn(z[i])
         # RBF network H = beta^T w(x), x = [q_d, dq, ddq]
-        nn = tmp[T_NN]
         w = wx[3 * n:]
-        if S[S_RBF] != 0.0:
+        if use_rbf != 0:
             x = wx[:3 * n]
             for i in range(n):
                 x[i] = qd[i]
                 x[n + i] = dq[i]
                 x[2 * n + i] = a[i]
-            rbf_features(x, C, S[S_INV2VAR], w)
+            rbf_features(x, C, scalars[S_INV2VAR], w)
             rbf_output(beta, w, nn)
         else:
             for i in range(n):
                 nn[i] = 0.0
         # repetitive learning: phi_hat(t) from phi_hat(t - T)
         if k >= 0:
-            _mem_get(S, mem, k, pbuf, pstamp, pstate, x_ph, phit)
+            _mem_get(mem_mode, mem, k, n_int, frac, pbuf, pstamp, pstate, x_ph, phit)
         else:
             for i in range(n):
                 phit[i] = 0.0
@@ -184,20 +241,18 @@ def arc_step_kernel(
             if k < 0:
                 phi[i] = 0.0
             else:
-                r = P[P_GAMMA, i] * P[P_ALPHA, i] * s_vec[i] * z[i]
+                r = Gamma[i] * alpha[i] * s_vec[i] * z[i]
                 if law == LAW_FULL:
-                    phi[i] = sat(phit[i] + r, P[P_PHI_LO, i], P[P_PHI_HI, i])   # (49)
+                    phi[i] = sat(phit[i] + r, phi_lo[i], phi_hi[i])         # (49)
                 else:
-                    phi[i] = sat(phit[i], P[P_PHI_LO, i], P[P_PHI_HI, i]) + r  # (35)
+                    phi[i] = sat(phit[i], phi_lo[i], phi_hi[i]) + r         # (35)
         # observer output (55) and the torque (56)
-        md = tmp[T_MD]
         md_diag(q, md)
-        raw = tmp[T_RAW]
         for i in range(n):
-            qh = st[ST_RHAT, i] + P[P_KD, i] * dq[i] if S[S_OBS] != 0.0 else 0.0
+            qh = R_hat[i] + K_d[i] * dq[i] if use_obs != 0 else 0.0
             sig[G_QHAT2, i] = qh
-            sig[G_TAU2, i] = -phi[i] * s_vec[i]                                 # (34)
-            raw[i] = -P[P_AK, i] * z[i] - nn[i] + sig[G_TAU2, i] - qh           # (48), (56)
+            sig[G_TAU2, i] = -phi[i] * s_vec[i]                             # (34)
+            raw[i] = -K[i] * z[i] - nn[i] + sig[G_TAU2, i] - qh             # (48), (56)
             if not (abs(raw[i]) < 1e300):
                 fault = True
 
@@ -208,15 +263,15 @@ def arc_step_kernel(
             sig[G_TAU2, i] = 0.0
             sig[G_SAT, i] = 0.0
         if k >= 0:  # keep the memory one period long: carry last period's value forward
-            _mem_get(S, mem, k, pbuf, pstamp, pstate, x_ph, phit)
+            _mem_get(mem_mode, mem, k, n_int, frac, pbuf, pstamp, pstate, x_ph, phit)
             for i in range(n):
-                sig[G_PHI, i] = sat(phit[i], P[P_PHI_LO, i], P[P_PHI_HI, i]) if law == LAW_FULL else phit[i]
-            _mem_put(S, mem, k, pbuf, pstamp, pstate, x_ph, sig[G_PHI])
+                sig[G_PHI, i] = sat(phit[i], phi_lo[i], phi_hi[i]) if law == LAW_FULL else phit[i]
+            _mem_put(mem_mode, mem, k, pbuf, pstamp, pstate, x_ph, sig[G_PHI])
         return
 
     # commit: torque, learning, observer, filters, signals
     for i in range(n):
-        lim = P[P_TLIM, i]
+        lim = tau_max[i]
         r = raw[i]
         if r > lim:
             tau[i] = lim
@@ -228,28 +283,28 @@ def arc_step_kernel(
             tau[i] = r
             sig[G_SAT, i] = 0.0
         sig[G_FAULT, i] = 0.0
-    if S[S_RBF] != 0.0:  # (50), explicit Euler; also the weight norms
-        rbf_update(beta, w, z, P[P_ALPHA], P[P_PHI], P[P_RHO], dt, sig[G_BNORM])
+    if use_rbf != 0:  # (50), explicit Euler; also the weight norms
+        rbf_update(beta, w, z, alpha, Phi, rho, dt, sig[G_BNORM])
     if k >= 0:
-        _mem_put(S, mem, k, pbuf, pstamp, pstate, x_ph, sig[G_PHI])
-    if S[S_OBS] != 0.0:  # (54) with the applied torque
+        _mem_put(mem_mode, mem, k, pbuf, pstamp, pstate, x_ph, sig[G_PHI])
+    if use_obs != 0:  # (54) with the applied torque
         mddot, h, phat, q1 = tmp[T_MDDOT], tmp[T_H], tmp[T_PHAT], tmp[T_Q1]
         md_dot(q, dq, mddot)
         h_term(md, mddot, v, z, h)
         for i in range(n):
             phat[i] = nn[i] - h[i]
             q1[i] = sig[G_PHI, i] * s_vec[i]
-        observer_advance(st[ST_RHAT], P[P_KD], md, phat, tau, q1, sig[G_QHAT2], dt)
+        observer_advance(R_hat, K_d, md, phat, tau, q1, sig[G_QHAT2], dt)
     for i in range(n):
-        st[ST_DDQ, i] = a[i]
-        st[ST_DQPREV, i] = dq[i]
+        ddq_f[i] = a[i]
+        dq_prev[i] = dq[i]
         sig[G_Z, i] = z[i]
         sig[G_NN, i] = nn[i]
         zi2 = z[i] * z[i]
-        sig[G_VF, i] = 0.5 * P[P_ALPHA, i] * md[i] * zi2                       # (22)
-        sig[G_ZKZ, i] = P[P_AK, i] * P[P_ALPHA, i] * zi2                       # z^T kappa z
+        sig[G_VF, i] = 0.5 * alpha[i] * md[i] * zi2                       # (22)
+        sig[G_ZKZ, i] = K[i] * alpha[i] * zi2                              # z^T kappa z
         dp = sig[G_PHI, i] - phit[i]
-        sig[G_DPHI, i] = 0.5 * dp * dp / P[P_GAMMA, i]                         # (66)
+        sig[G_DPHI, i] = 0.5 * dp * dp / Gamma[i]                         # (66)
 
 
 class ARCController:
@@ -321,57 +376,39 @@ class ARCController:
             self.memory = self._pm = PhaseMemory(bins, n)
             n_int, frac = 0, 0.0
             self._tbuf = np.zeros((1, n))  # unused placeholder
-        a = np.asarray(cfg.alpha)
-        self._P = np.vstack([
-            cfg.Lambda, np.asarray(cfg.kappa) / a, a, cfg.Gamma, cfg.K_d,
-            np.full(n, cfg.phi_min), np.full(n, cfg.phi_max), lim,
-            np.full(n, cfg.Phi), np.full(n, cfg.rho),
-        ]).astype(np.float64)
-        tau_f = 1.0 / (2.0 * math.pi * cfg.ddq_cutoff_hz)
-        self._S = np.array([
-            self.dt, 1.0 / (2.0 * cfg.variance), self.dt / (tau_f + self.dt),
-            n_int, frac, self.t_learn,
-            laws[law], float(observer), float(rbf),
-            0.0 if cfg.s_signal == "time" else 1.0,
-            0.0 if cfg.ddq_source == "filtered" else 1.0,
-            MEM_TIME if self.memory_kind == "time" else MEM_PHASE,
-        ], dtype=np.float64)
-        self._C = np.ascontiguousarray(centres.T)  # (3n, l): kernels keep the node index last
-        self._beta = np.empty((n, centres.shape[0]))  # beta_i as rows
-        self._st = np.zeros((4, n))
-        self._tmp = np.zeros((14, n))
-        self._wx = np.zeros(3 * n + centres.shape[0])  # [x (3n) | w (l)]
-        self._tau = np.zeros(n)
-        self._sig = np.zeros((11, n))
-        self._signals = {name: self._sig[i] for i, name in enumerate(SIGNALS)}
-        self._signals["input_fault"] = self._sig[G_FAULT, :1]
+        self.params = pack_params(cfg, dt=self.dt, t_learn=self.t_learn, n_int=n_int, frac=frac, law=laws[law],
+                                  observer=observer, rbf=rbf,
+                                  memory=MEM_TIME if self.memory_kind == "time" else MEM_PHASE,
+                                  torque_limit=lim, centres=centres)
+        self.state = ARCState(n, centres.shape[0])
+        sig = self.state.sig
+        self._signals = {name: sig[i] for i, name in enumerate(SIGNALS)}
+        self._signals["input_fault"] = sig[G_FAULT, :1]
         self.reset()
 
     # -- protocol -------------------------------------------------------------------------
     def reset(self) -> None:
-        self._beta[:] = self.cfg.beta0
+        st = self.state
+        st.beta[:] = self.cfg.beta0
         self.memory.reset()
         self._pm.reset()
-        self._st[:] = 0.0
-        self._tmp[:] = 0.0
-        self._wx[:] = 0.0
-        self._tau[:] = 0.0
-        self._sig[:] = 0.0
-        self._sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(self._beta.shape[1])
+        for a in (st.st, st.misc, st.tmp, st.wx, st.tau, st.sig):
+            a[:] = 0.0
+        st.sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(st.beta.shape[1])
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
-        pm = self._pm
         try:
-            arc_step_kernel(t, q, dq, ref.q, ref.dq, ref.ddq, self._P, self._S, self._C,
-                            self._beta, self._tbuf, self._st, self._tmp, self._wx,
-                            self._tau, self._sig, ref.phase, pm.buf, pm.stamp, pm.state)
+            return self._tick(t, q, dq, ref.q, ref.dq, ref.ddq, ref.phase)
         except Exception:  # lists, ints, odd layouts: convert once and retry (slow path)
             f = lambda x: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))  # noqa: E731
-            arc_step_kernel(float(t), f(q), f(dq), f(ref.q), f(ref.dq), f(ref.ddq), self._P, self._S,
-                            self._C, self._beta, self._tbuf, self._st, self._tmp, self._wx,
-                            self._tau, self._sig, float(getattr(ref, "phase", -1.0)), pm.buf, pm.stamp,
-                            pm.state)
-        return self._tau
+            return self._tick(float(t), f(q), f(dq), f(ref.q), f(ref.dq), f(ref.ddq),
+                              float(getattr(ref, "phase", -1.0)))
+
+    def _tick(self, t, q, dq, qd, dqd, ddqd, phase) -> np.ndarray:
+        p, s, pm = self.params, self.state, self._pm
+        arc_step_kernel(t, q, dq, qd, dqd, ddqd, phase, p.rows, p.flags, p.scalars, p.centres,
+                        self._tbuf, pm.buf, pm.stamp, pm.state, s.beta, s.st, s.misc, s.tmp, s.wx, s.tau, s.sig)
+        return s.tau
 
     def signals(self) -> dict[str, np.ndarray]:
         """phi, tau2, qhat2, beta_norm, z, vf (eq. 22 per joint), zkz (z_i kappa_i z_i),
@@ -383,9 +420,9 @@ class ARCController:
     @property
     def beta(self) -> np.ndarray:
         """beta_hat as (l, n): column i is beta_i (a view)."""
-        return self._beta.T
+        return self.state.beta.T
 
     @property
     def observer_state(self) -> np.ndarray:
         """R_hat (51)."""
-        return self._st[ST_RHAT]
+        return self.state.st[ST_RHAT]
