@@ -12,8 +12,9 @@ Each run folder holds ``log.csv`` and ``metrics.json`` of ``exowalk simulate --p
 - ``ground_torque_<name>.png``: the hip and knee pitch torques while their leg is loaded,
   against the drive's limit.
 
-:func:`ground_sections` returns the report's "Walking on the ground" section: those figures
-and one table of issue 9's targets per controller (a target not met is said so).
+:func:`ground_sections` returns the report's "Walking on the ground" section: those figures,
+one table of issue 9's targets per controller (a target not met is said so) and, from
+``ground_sweep.csv``, what the walk takes (crutch support share, spring, stretch).
 """
 
 from __future__ import annotations
@@ -199,9 +200,25 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
     return rows
 
 
-def ground_sections(runs: dict[str, str | Path], report_dir: str | Path, note: list[str] | None = None) -> list[Section]:
+def sweep_table(csv: str | Path) -> Table:
+    """``ground_sweep.csv`` (``cli.simulate_cmd.ground_sweep``) as a report table."""
+    import pandas as pd
+
+    df = pd.read_csv(csv)
+    rows = []
+    for r in df.itertuples(index=False):
+        fall = "no fall" if not r.fell else f"fell at {r.fall_time_s:.2f} s"
+        rows.append([r.point, r.controller, fall, f"{100 * r.crutch_load_mean_bw:.1f} %",
+                     f"{100 * r.crutch_load_peak_bw:.1f} %", _fmt_share(r.cop_inside_share),
+                     _fmt_share(r.at_limit_share)])
+    return Table("What the walk on the ground takes: one run per point (ground_sweep.csv)",
+                 ["point", "controller", "fall", "crutch load mean", "peak", "CoP inside", "at limit"], rows)
+
+
+def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
+                    note: list[str] | None = None, sweep_csv: str | Path | None = None) -> list[Section]:
     """The "Walking on the ground" section for the runs ``{name: folder}``; PNGs beside each
-    run, paths relative to ``report_dir``."""
+    run, paths relative to ``report_dir``; with ``sweep_csv`` also the table of what it takes."""
     rel = Path(report_dir)
     runs = {n: Path(r) for n, r in runs.items()}
     figs = []
@@ -224,8 +241,10 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path, note: l
         "See docs/interpretation.md, \"Walking on the ground\".",
         *(note or []),
     ]
-    return [Section("Walking on the ground", text=text, figures=figs,
-                    tables=[Table("Issue 9's targets on the ground (default config)", header, target_rows(runs))])]
+    tables = [Table("Issue 9's targets on the ground (default config)", header, target_rows(runs))]
+    if sweep_csv is not None and Path(sweep_csv).is_file():
+        tables.append(sweep_table(sweep_csv))
+    return [Section("Walking on the ground", text=text, figures=figs, tables=tables)]
 
 
-__all__ = ["JOINTS", "ground_figures", "ground_sections", "target_rows"]
+__all__ = ["JOINTS", "ground_figures", "ground_sections", "sweep_table", "target_rows"]

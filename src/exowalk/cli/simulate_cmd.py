@@ -8,13 +8,22 @@ controllers on the ground for the report (``exowalk reproduce``).
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
 from exowalk.cli.app import app
-from exowalk.cli.common import (ConfigOpt, DurationOpt, OutOpt, PlantOpt, SeedOpt, check_duration, get_config,
-                                out_dir, with_plant)
+from exowalk.cli.common import (
+    ConfigOpt,
+    DurationOpt,
+    OutOpt,
+    PlantOpt,
+    SeedOpt,
+    check_duration,
+    get_config,
+    out_dir,
+    with_plant,
+)
 from exowalk.control.registry import names as controller_names
 
 
@@ -62,6 +71,58 @@ def walk_on_ground(cfg, folder, controllers, duration=None, seed=None, echo=prin
         out[name] = log.metrics()
         echo(f"{name} on the ground: {log.duration:.1f} s in {log.wall_s:.1f} s; " + ground_summary(out[name]))
     return out
+
+
+GROUND_SWEEP = (
+    {},
+    {"plant.ground.crutch.weight_support": 0.3},
+    {"plant.ground.crutch.weight_support": 0.5},
+    {"plant.ground.crutch.load_at_fall": 1.0},
+    {"plant.ground.crutch.load_at_fall": 1.0, "plant.ground.crutch.weight_support": 0.5},
+    {"gait.stretch": 3.0},
+)
+
+
+def ground_sweep(cfg, folder, controller: str = "pd", points=GROUND_SWEEP, duration=None, seed=None,
+                 echo=print):
+    """What the ground walk takes: ``controller`` on the ground for each point (dotted config
+    path -> value over ``cfg``), one row each in ``folder/ground_sweep.csv`` (the point, fall,
+    crutch load, CoP inside share, at-limit share). Returns the rows."""
+    import copy
+    from pathlib import Path
+
+    import pandas as pd
+
+    from exowalk.config import config_from_dict
+    from exowalk.control.registry import make_controller
+    from exowalk.planning import plan_gait
+    from exowalk.sim.loop import simulate as run
+
+    rows = []
+    base = with_plant(cfg, "ground").model_dump(mode="json", exclude_none=True)
+    for point in points:
+        d = copy.deepcopy(base)
+        for path, value in point.items():
+            cur = d
+            *head, last = path.split(".")
+            for k in head:
+                cur = cur.setdefault(k, {})
+            cur[last] = value
+        c = config_from_dict(d)
+        plan = plan_gait(c)
+        log = run(c, make_controller(controller, c, plan.trajectory), plan.trajectory, duration=duration,
+                  seed=seed, plan=plan)
+        g = log.ground_metrics()
+        label = ", ".join(f"{k.split('.')[-1]} = {v:g}" for k, v in point.items()) or "default"
+        rows.append({"point": label, "controller": controller, "fell": g["fell"], "fall_time_s": g["fall_time_s"],
+                     "duration_s": log.duration, "crutch_load_mean_bw": g["crutch_load_mean_bw"],
+                     "crutch_load_peak_bw": g["crutch_load_peak_bw"], "cop_inside_share": g["cop_inside_share"],
+                     "at_limit_share": g["at_limit_share"]})
+        echo(f"ground sweep {label}: " + ("no fall" if not g["fell"] else f"fell at {g['fall_time_s']:.2f} s")
+             + f", crutch load mean {100 * g['crutch_load_mean_bw']:.1f} %")
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(rows).to_csv(Path(folder) / "ground_sweep.csv", index=False, float_format="%.6g")
+    return rows
 
 
 @app.command("simulate")

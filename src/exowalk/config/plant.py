@@ -223,7 +223,9 @@ class CrutchConfig(StrictModel):
     damping: NonNegativeFloat | None = Field(None, description="translational damping [N s/m]; default critical")
     rot_stiffness: NonNegativeFloat | None = Field(None, description="rotational stiffness [N m/rad]; default K L^2")
     rot_damping: NonNegativeFloat | None = Field(None, description="rotational damping [N m s/rad]; default D L^2")
-    load_at_fall: float = Field(0.25, gt=0.0, le=1.0, description="share of the weight the spring carries at the fall distance")
+    load_at_fall: float = Field(
+        0.25, gt=0.0, le=1.0, description="share of the weight the spring carries at the fall distance"
+    )
     weight_support: float = Field(
         0.0, ge=0.0, le=1.0, description="constant body-weight support share (upward force / total weight)"
     )

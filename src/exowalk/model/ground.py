@@ -41,10 +41,10 @@ import numpy as np
 from exowalk.config import ExowalkConfig
 from exowalk.joints import JOINTS
 from exowalk.model import PlantModel
+from exowalk.model.anthropometry import DELEVA_REF_HEIGHT
 from exowalk.model.description import Description, Geom, Inertial, JointSpec, Link, describe
 from exowalk.model.drive import drive_params
 from exowalk.model.mjcf import Floor, mujoco_model
-from exowalk.model.anthropometry import DELEVA_REF_HEIGHT
 from exowalk.model.upper_body import SUPR_ABOVE_MIDH, hat_inertial
 
 ANKLE_PITCH_RANGE = (-0.87, 0.52)  # rad: 50 deg plantar- to 30 deg dorsiflexion

@@ -8,6 +8,11 @@ q_d(0) with zero velocity. The loop allocates nothing per tick: the reference is
 before the loop and every log array is preallocated. The simulator knows nothing of the
 controller beyond the protocol of ``exowalk.control.base`` (``reset``, ``step``, ``signals``);
 every entry of ``signals()`` is logged per tick (arrays of 6 as ``<name>_<joint>`` columns).
+
+On the ground (``plant.condition = "ground"``) the plant is a
+:class:`~exowalk.sim.ground.GroundPlant` held by crutches at the plan's pelvis path; its
+per-tick columns (ground forces, CoP, support wrench, pelvis, soles) join the log as
+``SimLog.plant_columns`` and a fall ends the run at that tick (the log is cut there).
 """
 
 from __future__ import annotations
