@@ -71,6 +71,7 @@ def _cases():
     return cases
 
 
+@pytest.mark.slow  # 18 closed-loop runs of 1 s (+ the stop)
 @pytest.mark.parametrize("backend", ["sim", "canopen"])
 @pytest.mark.parametrize("kind,count", _cases(), ids=lambda v: str(v))
 def test_each_drill_gives_its_documented_outcome(tmp_path, backend, kind, count):
