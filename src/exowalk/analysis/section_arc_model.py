@@ -91,14 +91,15 @@ def arc_model_section(study: Path, report_dir: Path) -> tuple[Section, list[list
     whole = pd.read_csv(cmp_dir / "comparison.csv").pivot(index="controller", columns="joint", values="rmse_deg")
     last = _last_cycle(pd.read_csv(cmp_dir / "comparison_cycles.csv"))
     rel = lambda p: str(Path(p).relative_to(report_dir)) if Path(p).is_relative_to(report_dir) else str(p)  # noqa: E731
-    figs, tables, rows = [], [], []
+    figs, tables = [], []
     png = study / "arc_model_bars.png"
     _bars(whole, last, png)
     figs.append(Figure(rel(png), "RMSE per joint of PD (the paper's gains), pd-matched (PD with the model "
                        "design's stiffness and damping), pd-ff (pd-matched + the model's inverse dynamics), the "
                        "paper's ARC and the model-designed ARC, on one plant, seed and reference."))
     tables.append(Table("RMSE over the last gait cycle [deg]", ["controller"] + [j.upper() for j in JOINTS],
-                        [[LABEL.get(c, c)] + [_fmt(last.loc[c, j]) for j in JOINTS] for c in COLORS if c in last.index]))
+                        [[LABEL.get(c, c)] + [_fmt(last.loc[c, j]) for j in JOINTS]
+                         for c in COLORS if c in last.index]))
 
     targets = []
     r_pd = last.loc["arc"] / last.loc["pd"]

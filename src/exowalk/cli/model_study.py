@@ -108,7 +108,6 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
     from exowalk.control.model_build import model_design
     from exowalk.control.registry import make_controller
     from exowalk.planning import plan_gait
-    from exowalk.planning.trajectory import SpeedSchedule
     from exowalk.sim.loop import simulate
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -140,7 +139,8 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
     (folder / "long_walk.json").write_text(json.dumps({
         "duration_s": long_walk, "at_limit_ticks": at_lim, "ticks": int(log.tau.size),
         "at_limit_share": at_lim / max(log.tau.size, 1)}, indent=1))
-    echo(f"long walk: {long_walk:g} s, {len(df)} cycles, last {df['mean'].iloc[-1] if len(df) else float('nan'):.3f} deg")
+    last = df["mean"].iloc[-1] if len(df) else float("nan")
+    echo(f"long walk: {long_walk:g} s, {len(df)} cycles, last {last:.3f} deg")
 
     err_rows = []
     for case, plant_update, nominal in MODEL_ERRORS:

@@ -124,7 +124,6 @@ def reproduce(
     if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
         from exowalk.analysis.figures_ground import ground_sections
         from exowalk.cli.simulate_cmd import best_arc, ground_sweep, walk_on_ground
-        from exowalk.errors import ExowalkError
 
         best = best_arc(results)
         names = ["pd", "arc" if best == "arc-model" else best]

@@ -48,8 +48,16 @@ import numpy as np
 from numba import njit
 
 from exowalk.config.control import ARCConfig
-from exowalk.control.memory import (PM_CYCLE, PeriodicMemory, PhaseMemory, mem_read, mem_write,
-                                    phase_position, phase_read, phase_write)
+from exowalk.control.memory import (
+    PM_CYCLE,
+    PeriodicMemory,
+    PhaseMemory,
+    mem_read,
+    mem_write,
+    phase_position,
+    phase_read,
+    phase_write,
+)
 from exowalk.control.observer import h_term, md_diag, md_dot, observer_advance
 from exowalk.control.rbf import rbf_features, rbf_output, rbf_update
 from exowalk.control.saturation import s as s_fn
@@ -366,6 +374,7 @@ class ARCController:
         self.memory_kind = cfg.memory if memory is None else memory
         if self.memory_kind not in ("time", "phase"):
             raise ExowalkError("control.arc.memory", f"must be 'time' or 'phase', got {self.memory_kind!r}")
+        self.memory: PeriodicMemory | PhaseMemory
         if self.memory_kind == "time":
             self.memory = PeriodicMemory(period / dt, n)
             n_int, frac = self.memory.n_int, self.memory.frac

@@ -99,8 +99,8 @@ class ARCModelParams:
 
 
 def pack_params(*, Lambda, K, alpha, Gamma, K_d, phi_bound, torque_limit, Phi, rho, transfer, law: int,
-                observer: bool, rbf: bool, memory: int, bins: int, ddq_mode: int, rbf_input: int, dt: float, t_learn: float,
-                period: float, ddq_cutoff_hz: float, lead_bins, taps, centres, offset, scale, inv_2var,
+                observer: bool, rbf: bool, memory: int, bins: int, ddq_mode: int, rbf_input: int, dt: float,
+                t_learn: float, period: float, ddq_cutoff_hz: float, lead_bins, taps, centres, offset, scale, inv_2var,
                 beta0, md_desc, md_coef) -> ARCModelParams:
     """Build the parameter arrays in the layout above (the one place that knows it)."""
     n = len(Lambda)

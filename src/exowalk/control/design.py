@@ -21,7 +21,8 @@ plan, b the drive's viscous friction, tau_max its limit, dt the controller perio
    cycles). The filter's cut-off passes ``learn_energy`` (99.9 %) of the energy of the repeating
    error the feedback alone would leave (the nominal tau_ID along the cycle through the loop
    z / tau), and is never below the loop's own f_n (a narrower filter costs taps and buys
-   nothing the feedback does not already give); the lead cancels the loop's phase at the cut-off, ``lead = -arg G(j w_c) / w_c``.
+   nothing the feedback does not already give); the lead cancels the loop's phase at the
+   cut-off, ``lead = -arg G(j w_c) / w_c``.
    Convergence (the robustness condition of iterative learning control) is checked over
    frequency for a true inertia J in {M / r, M, r M}: ``max_w |Q(jw)| |1 - gamma G_J(jw) e^{jw lead}|
    < 1`` with ``G_J = K (s + Lambda) e^{-s dt} / (J s^2 + (K + b) s + K Lambda)``; where it fails
@@ -170,7 +171,7 @@ def derive(rules, *, m_min: np.ndarray, m_max: np.ndarray, torque_limit: np.ndar
                    if rules.lead_s is None else rules.lead_s[i])
         g_i = float(Gamma[i] * alpha[i] / K[i])  # the per-cycle ratio this joint really has
 
-        def worst_of(c, ld, g):
+        def worst_of(c, ld, g, i=i):
             return max(learning_check(omega, c, ld, g, J, K[i], Lam[i], b[i], dt)
                        for J in (m_min[i] / r, m_max[i], m_max[i] * r))
 

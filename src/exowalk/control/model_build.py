@@ -24,8 +24,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exowalk.control.arc_model import (LAW_FULL, LAW_NONE, LAW_PARTIAL, MEM_PHASE, MEM_TIME,
-                                       ARCModelController, pack_params)
+from exowalk.control.arc_model import (
+    LAW_FULL,
+    LAW_NONE,
+    LAW_PARTIAL,
+    MEM_PHASE,
+    MEM_TIME,
+    ARCModelController,
+    pack_params,
+)
 from exowalk.control.design import ModelDesign, derive, gaussian_taps
 from exowalk.control.inertia import md_eval
 from exowalk.control.rbf import rbf_features
@@ -134,7 +141,7 @@ def _model_design(cfg, trajectory) -> DesignBundle:
         return np.linalg.solve(G + lam * np.eye(nodes), W.T @ target).T
 
     widths = [rules.rbf_width] if rules.rbf_width is not None else list(RBF_WIDTHS)
-    best = None
+    best: tuple | None = None
     for width in widths:
         sigma = width * max(spacing, 1e-6)
         inv_2var = 1.0 / (2.0 * sigma * sigma)
@@ -143,6 +150,7 @@ def _model_design(cfg, trajectory) -> DesignBundle:
         err = float(np.sqrt(np.mean((features(hold, inv_2var) @ beta0.T + tau_id[hold]) ** 2)))
         if best is None or err < best[0]:
             best = (err, width, inv_2var, W, beta0)
+    assert best is not None
     _, width, inv_2var, W, beta0 = best
     target = -tau_id[fit]
     fit_rms = np.sqrt(np.mean((W @ beta0.T - target) ** 2, axis=0))
@@ -178,7 +186,8 @@ def make_model_arc(cfg, trajectory, *, name: str, law: str = "full", observer: b
         Lambda=d.Lambda, K=d.K, alpha=d.alpha, Gamma=d.Gamma, K_d=d.K_d, phi_bound=d.phi_bound,
         torque_limit=d.torque_limit, Phi=b.Phi, rho=b.rho, transfer=np.full(d.K.size, arc.model.transfer),
         law=laws[law], observer=observer, rbf=rbf, memory=MEM_TIME if mem == "time" else MEM_PHASE, bins=bins,
-        ddq_mode=0 if arc.ddq_source == "filtered" else 1, rbf_input=0 if arc.model.rbf_input == "reference" else 1, dt=dt, t_learn=trajectory.periodic_start,
+        ddq_mode=0 if arc.ddq_source == "filtered" else 1,
+        rbf_input=0 if arc.model.rbf_input == "reference" else 1, dt=dt, t_learn=trajectory.periodic_start,
         period=trajectory.period, ddq_cutoff_hz=arc.ddq_cutoff_hz, lead_bins=lead, taps=taps,
         centres=b.centres.T, offset=b.offset, scale=b.scale, inv_2var=b.inv_2var,
         beta0=b.beta0 if rbf else np.zeros_like(b.beta0), md_desc=b.md_desc, md_coef=b.md_coef,

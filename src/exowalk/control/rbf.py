@@ -28,7 +28,6 @@ from numba import njit
 
 from exowalk.errors import ExowalkError
 
-
 # Kernels keep the node index last (centres as (d, l), weights as (n, l)), so the inner loops
 # over the l nodes are contiguous and vectorise.
 

@@ -112,10 +112,29 @@ def _load_builtin() -> None:
     from exowalk.control.variants import VARIANTS, make_arc_variant
 
     for _name in VARIANTS:
-        register(_name, lambda cfg, tr, _n=_name: make_arc_variant(_n, cfg, tr))
+        register(_name, _variant_factory(_name, make_arc_variant))
     # the paper's literal design by name, whatever control.arc.design says (exowalk compare)
-    register("arc-paper", lambda cfg, tr: _renamed(make_arc_variant("arc", cfg, tr, design="paper"), "arc-paper"))
-    register("arc-model", lambda cfg, tr: _renamed(make_arc_variant("arc", cfg, tr, design="model"), "arc-model"))
+    register("arc-paper", _arc_paper)
+    register("arc-model", _arc_model)
+
+
+def _arc_paper(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    from exowalk.control.variants import make_arc_variant
+
+    return _renamed(make_arc_variant("arc", cfg, trajectory, design="paper"), "arc-paper")
+
+
+def _arc_model(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+    from exowalk.control.variants import make_arc_variant
+
+    return _renamed(make_arc_variant("arc", cfg, trajectory, design="model"), "arc-model")
+
+
+def _variant_factory(name: str, make) -> Factory:
+    def factory(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+        return make(name, cfg, trajectory)
+
+    return factory
 
 
 def _renamed(ctrl: Controller, name: str) -> Controller:
