@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from exowalk.config.control import ARCConfig
+from exowalk.control.errors_kernel import bad_vector, clip_torque, errors_and_ddq
 from exowalk.control.memory import (
     PM_CYCLE,
     PeriodicMemory,
@@ -67,7 +68,6 @@ from exowalk.reference import Reference
 
 LAW_NONE, LAW_FULL, LAW_PARTIAL = 0, 1, 2
 MEM_TIME, MEM_PHASE = 0, 1
-FAULT_BOUND = 1e6  # rad, rad/s, rad/s^2: any measurement beyond is a sensor fault
 
 # -- the parameter layout: declared here, packed by ``pack_params`` --------------------------
 ROWS = ("Lambda", "K", "alpha", "Gamma", "K_d", "phi_lo", "phi_hi", "tau_max", "Phi", "rho")
@@ -135,15 +135,6 @@ class ARCState:
 
 
 @njit(cache=True)
-def _bad(x: np.ndarray) -> bool:
-    for i in range(x.shape[0]):
-        v = x[i]
-        if not (abs(v) <= FAULT_BOUND):  # False for NaN too
-            return True
-    return False
-
-
-@njit(cache=True)
 def _learn_tick(t: float, law: int, t_learn: float, dt: float) -> int:
     """Tick index since t_learn, or -1 before it (or when there is no repetitive law)."""
     if law == LAW_NONE:
@@ -204,7 +195,8 @@ def arc_step_kernel(
             x_ph = phase_position(phase, pbuf.shape[1], pstate)
     else:
         k = _learn_tick(t, law, scalars[S_TLEARN], dt) if t_ok else -1
-    fault = not t_ok or phase_bad or _bad(q) or _bad(dq) or _bad(qd) or _bad(dqd) or _bad(ddqd)
+    fault = (not t_ok or phase_bad or bad_vector(q) or bad_vector(dq) or bad_vector(qd) or bad_vector(dqd)
+             or bad_vector(ddqd))
 
     if not fault:
         if misc[M_STARTED] == 0.0:  # first tick: start the filters and the observer
@@ -215,15 +207,9 @@ def arc_step_kernel(
                 ddq_f[i] = 0.0
                 R_hat[i] = -K_d[i] * dq[i]
         t_run = t - misc[M_TSTART]
+        errors_and_ddq(q, dq, qd, dqd, ddqd, Lam, dq_prev, ddq_f, scalars[S_DDQ_GAIN], dt,
+                       flags[F_DDQ] == DDQ_FILTERED, e, de, z, v, a)            # (18)-(21)
         for i in range(n):
-            e[i] = q[i] - qd[i]
-            de[i] = dq[i] - dqd[i]
-            z[i] = Lam[i] * e[i] + de[i]                                     # (19)
-            v[i] = -ddqd[i] + Lam[i] * de[i]                                 # (21)
-            if flags[F_DDQ] == DDQ_FILTERED:
-                a[i] = ddq_f[i] + scalars[S_DDQ_GAIN] * ((dq[i] - dq_prev[i]) / dt - ddq_f[i])
-            else:
-                a[i] = ddqd[i]
             s_vec[i] = s_fn(t_run) if flags[F_SMODE] == S_TIME else s_fn(z[i])
         # RBF network H = beta^T w(x), x = [q_d, dq, ddq]
         w = wx[3 * n:]
@@ -278,18 +264,8 @@ def arc_step_kernel(
         return
 
     # commit: torque, learning, observer, filters, signals
+    clip_torque(raw, tau_max, tau, sig[G_SAT])                                 # (56)
     for i in range(n):
-        lim = tau_max[i]
-        r = raw[i]
-        if r > lim:
-            tau[i] = lim
-            sig[G_SAT, i] = 1.0
-        elif r < -lim:
-            tau[i] = -lim
-            sig[G_SAT, i] = 1.0
-        else:
-            tau[i] = r
-            sig[G_SAT, i] = 0.0
         sig[G_FAULT, i] = 0.0
     if use_rbf != 0:  # (50), explicit Euler; also the weight norms
         rbf_update(beta, w, z, alpha, Phi, rho, dt, sig[G_BNORM])

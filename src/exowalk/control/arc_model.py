@@ -52,13 +52,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from exowalk.control.errors_kernel import bad_vector, clip_torque, errors_and_ddq
 from exowalk.control.inertia import md_eval
 from exowalk.control.rbf import rbf_features, rbf_output
 from exowalk.control.saturation import s as s_fn
 from exowalk.control.saturation import sat
 from exowalk.errors import ExowalkError
-
-FAULT_BOUND = 1e6
 
 # -- the parameter layout (rows of ARCModelParams.rows, entries of .flags / .scalars) ----------
 ROWS = ("Lambda", "K", "alpha", "Gamma", "K_d", "phi_lo", "phi_hi", "tau_max", "Phi", "rho", "transfer")
@@ -161,14 +160,6 @@ class ARCModelState:
 
 
 @njit(cache=True)
-def _bad(x: np.ndarray) -> bool:
-    for i in range(x.shape[0]):
-        if not (abs(x[i]) <= FAULT_BOUND):
-            return True
-    return False
-
-
-@njit(cache=True)
 def _position(t: float, phase: float, flags: np.ndarray, scalars: np.ndarray, misc: np.ndarray) -> int:
     """Absolute bin position (cycle B + bin) of this tick, -1 outside the periodic part."""
     bins = flags[F_BINS]
@@ -205,7 +196,8 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
     R_hat, dq_prev, ddq_f, last_w = st[ST_RHAT], st[ST_DQPREV], st[ST_DDQ], st[ST_LASTW]
     n_mem, n_hist = mem.shape[0], hist.shape[0]
 
-    fault = not (abs(t) < 1e12) or _bad(q) or _bad(dq) or _bad(qd) or _bad(dqd) or _bad(ddqd)
+    fault = (not (abs(t) < 1e12) or bad_vector(q) or bad_vector(dq) or bad_vector(qd) or bad_vector(dqd)
+             or bad_vector(ddqd))
     if law != LAW_NONE and flags[F_MEM] == MEM_PHASE and not (phase < 1.0):  # NaN too
         fault = True
     pos = -1
@@ -222,15 +214,9 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
                 ddq_f[i] = 0.0
                 R_hat[i] = -K_d[i] * dq[i]
         t_run = t - misc[M_TSTART]
+        errors_and_ddq(q, dq, qd, dqd, ddqd, Lam, dq_prev, ddq_f, scalars[S_DDQ_GAIN], dt, flags[F_DDQ] == 0,
+                       e, de, z, v, a)                                      # (18)-(21)
         for i in range(n):
-            e[i] = q[i] - qd[i]
-            de[i] = dq[i] - dqd[i]
-            z[i] = Lam[i] * e[i] + de[i]                                    # (19)
-            v[i] = -ddqd[i] + Lam[i] * de[i]                                # (21)
-            if flags[F_DDQ] == 0:
-                a[i] = ddq_f[i] + scalars[S_DDQ_GAIN] * ((dq[i] - dq_prev[i]) / dt - ddq_f[i])
-            else:
-                a[i] = ddqd[i]
             s_vec[i] = s_fn(t_run)
         md_eval(q, dq, md_desc, md_coef, md, mdot, mds)
         for i in range(n):
@@ -285,17 +271,8 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
 
     # commit: torque
     misc[M_WEIGHT] = w_learn
+    clip_torque(raw, tau_max, tau, sig[G_SAT])                                 # (56)
     for i in range(n):
-        r = raw[i]
-        if r > tau_max[i]:
-            tau[i] = tau_max[i]
-            sig[G_SAT, i] = 1.0
-        elif r < -tau_max[i]:
-            tau[i] = -tau_max[i]
-            sig[G_SAT, i] = 1.0
-        else:
-            tau[i] = r
-            sig[G_SAT, i] = 0.0
         sig[G_FAULT, i] = 0.0
     # RBF update (50) with the leak back to the model's weights
     if use_rbf != 0:

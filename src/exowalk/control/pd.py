@@ -78,7 +78,7 @@ def _ff_index(t: float, phase: float, dt: float, k0: int, ticks: int, n_rows: in
     return k
 
 
-class PDFFController:
+class PDFFController(PDController):
     """PD + inverse-dynamics feedforward of the nominal model along the reference (``pd-ff``).
 
     ``tau = -K_cp e - K_cd de + tau_ID(q_d, dq_d, ddq_d)``, with tau_ID (Pinocchio RNEA of the
@@ -90,21 +90,14 @@ class PDFFController:
     name = "pd-ff"
 
     def __init__(self, cfg: PDConfig, *, tau_ff: np.ndarray, dt: float, periodic_start: float, period: float):
-        self.K_cp = np.array(cfg.K_cp, dtype=np.float64)
-        self.K_cd = np.array(cfg.K_cd, dtype=np.float64)
+        super().__init__(cfg)
         self.tau_ff = np.ascontiguousarray(tau_ff, dtype=np.float64)
         if self.tau_ff.ndim != 2 or self.tau_ff.shape[1] != self.K_cp.size or not np.isfinite(self.tau_ff).all():
             raise ExowalkError("pd-ff", "the feedforward table must be finite, one column per joint")
         self.dt = float(dt)
         self.k0 = int(round(periodic_start / dt))
         self.ticks = int(round(period / dt))
-        self._tau = np.zeros(self.K_cp.size)
         self._ff = np.zeros(self.K_cp.size)
-        self._fault = np.zeros(1)
-
-    def reset(self) -> None:
-        self._tau[:] = 0.0
-        self._fault[0] = 0.0
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
         ok = pd_kernel(q, dq, ref.q, ref.dq, self.K_cp, self.K_cd, self._tau)
