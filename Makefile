@@ -1,6 +1,7 @@
 # exowalk: two commands do all the set-up.
 #   make demo   creates .venv, installs exowalk, runs `exowalk reproduce --out results/`
 #   make test   creates .venv if missing, installs the test extras, runs pytest
+#   make lint   ruff (pyflakes, pycodestyle errors, isort, bugbear) and mypy (exowalk.config, exowalk.planning)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -8,7 +9,7 @@ STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
 PYTEST_WORKERS ?= 2
 
-.PHONY: demo test bench install clean docs
+.PHONY: demo test lint bench install clean docs
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +30,10 @@ demo: $(STAMP)
 
 test: $(TSTAMP)
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) -q
+
+lint: $(TSTAMP)
+	$(BIN)/ruff check src tests examples
+	$(BIN)/mypy -p exowalk.config -p exowalk.planning
 
 bench: $(STAMP)
 	$(BIN)/exowalk bench

@@ -11,7 +11,12 @@ from hypothesis.extra.numpy import arrays
 
 from exowalk.control.memory import PeriodicMemory, split_period
 from exowalk.control.observer import (
-    h_term, md_diag, md_dot, observer_advance, observer_output, observer_start,
+    h_term,
+    md_diag,
+    md_dot,
+    observer_advance,
+    observer_output,
+    observer_start,
 )
 from exowalk.control.rbf import features_numpy, rbf_features, rbf_output, rbf_update
 from exowalk.control.saturation import s_array, sat, sat_array

@@ -19,11 +19,11 @@ from exowalk.config.hardware import HardwareConfig  # noqa: E402
 from exowalk.control.pd import PDController  # noqa: E402
 from exowalk.errors import ExowalkError  # noqa: E402
 from exowalk.hardware import cia402 as c4  # noqa: E402
-from synthetic import synthetic_trajectory  # noqa: E402
 from exowalk.hardware.bus import JointState  # noqa: E402
 from exowalk.hardware.canopen_transport import CanopenBus, bus_load  # noqa: E402
 from exowalk.hardware.loop import RealtimeLoop  # noqa: E402
 from exowalk.hardware.sim_drive import FAULT, OE, QSA, SOD, SimDriveNetwork  # noqa: E402
+from synthetic import synthetic_trajectory  # noqa: E402
 
 # Statusword masks and values straight from CiA 402 (not from exowalk.hardware.cia402)
 SPEC = {

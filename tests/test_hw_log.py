@@ -116,7 +116,7 @@ def _kill_once(tmp: Path, wait: float) -> tuple[pd.DataFrame, float, dict]:
 def test_kill_9_at_random_moments_loses_at_most_100_ms(tmp_path):
     rng = random.Random(os.getpid())
     results = []
-    for i in range(3):
+    for _ in range(3):
         wait = rng.uniform(0.05, 1.5)
         d, t_kill, _ = _kill_once(tmp_path, wait)
         # every cycle, in order, none missing

@@ -136,13 +136,13 @@ def test_overrun_trips_only_after_the_consecutive_limit():
     f = Feeder()
     f.run_nominal(10)
     limit = f.cfg.max_consecutive_overruns
-    for i in range(limit):
+    for _ in range(limit):
         f.nominal(f.k)
         f.step(overrun=True)
         assert f.sup.fired == 0
     f.nominal(f.k)
     f.step(overrun=False)  # the streak is broken
-    for i in range(limit):
+    for _ in range(limit):
         f.nominal(f.k)
         f.step(overrun=True)
         assert f.sup.fired == 0
@@ -276,7 +276,7 @@ def test_encoder_stuck_only_while_the_reference_moves():
     n = f.cfg.safety.stuck_cycles
     # standing still with a still reference: never stuck
     f.nominal(f.k)
-    q, dq = f.meas.q.copy(), f.meas.dq.copy()
+    q = f.meas.q.copy()
     for _ in range(n + 10):
         f.meas.q[:] = q
         f.meas.dq[:] = 0.0
@@ -375,7 +375,7 @@ def test_damping_turns_off_after_safe_damp_time_and_off_is_terminal():
     assert f.sup.state == SafetyState.DAMPING and not f.sup.wants_quick_stop
     f.sup.estop_request = False
     n = int(round(f.cfg.safety.safe_damp_time / P))
-    for i in range(n - 1):
+    for _ in range(n - 1):
         f.nominal(f.k)
         f.step()
         assert f.sup.state == SafetyState.DAMPING

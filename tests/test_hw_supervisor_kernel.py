@@ -13,9 +13,31 @@ from hypothesis import strategies as st
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware.bus import JointState
 from exowalk.hardware.supervisor import (
-    C_STALE, C_STUCK, F_ARMED, F_CHECK_TRACKING, F_ESTOP, F_OVERRUN_TRIP, JL_DAMPING, JL_E_MAX,
-    JL_Q_MAX, JL_Q_MIN, JL_TAU_MAX, JL_V_MAX, L_B_WALL, L_GAP_MAX, L_JUMP, L_K_WALL, L_MAX_OVERRUNS,
-    L_MAX_STALE, L_SAFE_TAU, L_STUCK_CYCLES, L_STUCK_SPEED, L_ZONE, SafetyState, Supervisor, Trip,
+    C_STALE,
+    C_STUCK,
+    F_ARMED,
+    F_CHECK_TRACKING,
+    F_ESTOP,
+    F_OVERRUN_TRIP,
+    JL_DAMPING,
+    JL_E_MAX,
+    JL_Q_MAX,
+    JL_Q_MIN,
+    JL_TAU_MAX,
+    JL_V_MAX,
+    L_B_WALL,
+    L_GAP_MAX,
+    L_JUMP,
+    L_K_WALL,
+    L_MAX_OVERRUNS,
+    L_MAX_STALE,
+    L_SAFE_TAU,
+    L_STUCK_CYCLES,
+    L_STUCK_SPEED,
+    L_ZONE,
+    SafetyState,
+    Supervisor,
+    Trip,
 )
 from exowalk.joints import N_JOINTS
 from exowalk.planning.trajectory import Reference

@@ -12,7 +12,12 @@ from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS
 from exowalk.model import describe, pinocchio_model
 from exowalk.model.multibody import (
-    multibody_zmp, pelvis_motion, walking_mjcf, walking_model, zmp_from_centroidal, zmp_from_states,
+    multibody_zmp,
+    pelvis_motion,
+    walking_mjcf,
+    walking_model,
+    zmp_from_centroidal,
+    zmp_from_states,
 )
 from exowalk.model.upper_body import hat_com_height_ref, hat_fraction, hat_inertial
 from exowalk.model.urdf import mass_matrix

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from exowalk.config import ExowalkConfig, config_from_dict
+from exowalk.config import config_from_dict
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS
 from exowalk.planning import plan_gait, write_plan

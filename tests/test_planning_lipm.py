@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from exowalk.config import ExowalkConfig, config_from_dict
+from exowalk.config import config_from_dict
 from exowalk.planning import lipm, plan_gait
 from exowalk.planning.dcm import integrate_dcm
 

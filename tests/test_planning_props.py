@@ -2,9 +2,9 @@
 parameter, or returns a finite, periodic plan whose ZMP is mid-foot in single support."""
 
 import numpy as np
-from scipy.spatial import ConvexHull
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
 
 from exowalk.config import config_from_dict
 from exowalk.errors import ExowalkError

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from exowalk.config import ExowalkConfig, config_from_dict
+from exowalk.config import config_from_dict
 from exowalk.planning import plan_gait, smoothing
 
 # the paper's plan as its parameters say (no drive retiming; planning/drive_limits.py)

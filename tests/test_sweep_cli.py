@@ -50,7 +50,7 @@ def test_cli_sweep_writes_csv_json_figure_and_table(tmp_path, capsys):
 @pytest.mark.parametrize("args, words", [
     (["--param", "control.arc.Gama=1,2"], "--param control.arc.Gama: unknown parameter 'Gama'"),
     (["--param", "control.pd.K_cp=[1,2,3]"], "--param control.pd.K_cp=[1,2,3]: K_cp needs 6 values"),
-    (["--param", "control.pd.K_cp=100,-5"], "--param control.pd.K_cp=-5: K_cp must be positive"),
+    (["--param", "control.pd.K_cp=100,-5"], "--param control.pd.K_cp=-5: each value must be a positive"),
     (["--param", "gait.stretch=abc"], "--param gait.stretch=abc:"),
     (["--param", "gait.stretch=1", "--controllers", "pd,nope"], "--controllers: unknown controller 'nope'"),
     (["--param", "gait.stretch=1", "--backend", "mpi"], "--backend: must be one of serial, process, ray"),

@@ -6,8 +6,7 @@ from hypothesis import strategies as st
 
 from exowalk.config import ExowalkConfig, config_from_dict
 from exowalk.errors import ExowalkError
-from exowalk.sweep.grid import (build_points, config_data, parse_controllers, parse_param, parse_seeds,
-                                split_top_level)
+from exowalk.sweep.grid import build_points, config_data, parse_controllers, parse_param, parse_seeds, split_top_level
 
 BASE = ExowalkConfig()
 

@@ -40,7 +40,7 @@ def _feet(ax, meta: dict, t_max: float) -> None:
 
     g = meta["geometry"]
     fl, fw = g["foot_length"], g["foot_width"]
-    for side, (x, y) in meta["initial_feet"].items():
+    for x, y in meta["initial_feet"].values():
         ax.add_patch(Rectangle((x - fl / 2, y - fw / 2), fl, fw, fill=False, ec="0.6", ls=":"))
     for i, s in enumerate(meta["footsteps"]):
         if s["t_start"] > t_max:

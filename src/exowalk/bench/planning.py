@@ -28,9 +28,7 @@ def config_for_steps(n_steps: int) -> ExowalkConfig:
 
 
 def run(quick: bool = False) -> dict:
-    from exowalk.planning import plan_gait
-
-    from exowalk.planning import drive_limits
+    from exowalk.planning import drive_limits, plan_gait
     from exowalk.planning.gait import plan_literal
 
     reps = 3 if quick else 15
@@ -51,8 +49,8 @@ def run(quick: bool = False) -> dict:
     for n in (10, 40, 160):
         c = config_for_steps(n)
         r = max(1, reps // (1 + n // 40))
-        steps[str(n)] = round(median_ms(lambda: plan_gait(c), r), 3)
-        direct[str(n)] = round(median_ms(lambda: plan_gait(c, tile=False), r), 3)
+        steps[str(n)] = round(median_ms(lambda c=c: plan_gait(c), r), 3)
+        direct[str(n)] = round(median_ms(lambda c=c: plan_gait(c, tile=False), r), 3)
     out["plan_steps_ms"] = steps
     out["plan_steps_direct_ms"] = direct
     return out

@@ -82,8 +82,21 @@ class Range:
         return above and below
 
     def __str__(self) -> str:
-        text = f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}{')' if self.hi_open else ']'}"
+        text = f"{'(' if self.lo_open else '['}{_num(self.lo)}, {_num(self.hi)}{')' if self.hi_open else ']'}"
         return f"{text} {self.unit}" if self.unit else text
+
+    @property
+    def sign(self) -> str:
+        """"positive " for (0, ...], "non-negative " for [0, ...], else ""."""
+        if self.lo == 0.0:
+            return "positive " if self.lo_open else "non-negative "
+        return ""
+
+
+def _num(x: float) -> str:
+    """``x`` as ``:g`` writes it, or in full where that would round an integer (2**32 - 1)."""
+    text = f"{x:g}"
+    return str(int(x)) if x.is_integer() and float(text) != x else text
 
 
 def _is_numeric(annotation: Any) -> bool:
@@ -124,8 +137,9 @@ def _declared(info: FieldInfo) -> dict[str, float]:
         if isinstance(m, at.Interval):
             out.update({k: float(v) for k in ("gt", "ge", "lt", "le") if (v := getattr(m, k)) is not None})
     extra = info.json_schema_extra
-    if isinstance(extra, dict) and isinstance(extra.get("each"), dict):
-        out.update({k: float(v) for k, v in extra["each"].items()})  # type: ignore[arg-type]
+    bounds = extra.get("each") if isinstance(extra, dict) else None
+    if isinstance(bounds, dict):
+        out.update({k: float(v) for k, v in bounds.items() if isinstance(v, (int, float))})
     return out
 
 
@@ -178,7 +192,7 @@ def _numbers(v: Any):
 
 
 def _problem(rng: Range, is_list: bool, integer: bool) -> str:
-    kind = "an integer" if integer else "a finite number"
+    kind = f"a {rng.sign}integer" if integer else f"a {rng.sign}finite number"
     return f"{'each value must be' if is_list else 'must be'} {kind} in {rng}"
 
 

@@ -36,6 +36,7 @@ class SwingShape:
 
 def swing_shape(step: StepConfig, duration: float) -> SwingShape:
     """The swing of ``step`` compressed into ``duration`` (cached: splines are immutable)."""
+    assert step.t_X is not None and step.t_Z is not None  # StepConfig fills them from T_S
     return _swing_shape(float(step.T_S), float(step.t_X), float(step.t_Z), float(step.h_f),
                         float(duration))
 

@@ -88,7 +88,7 @@ class DCMReference:
     def _evaluate_sorted(self, t: np.ndarray) -> dict[str, np.ndarray]:
         w = self.w
         n = len(t)
-        out = {k: np.empty((n, 2)) for k in ("zeta", "zetad", "zetadd", "x")}
+        out: dict[str, np.ndarray] = {k: np.empty((n, 2)) for k in ("zeta", "zetad", "zetadd", "x")}
         piece = np.empty(n, dtype=np.int64)
         cuts = np.searchsorted(t, self.t0[1:], side="right")
         lo = np.concatenate([[0], cuts])

@@ -186,7 +186,7 @@ def smoother_update(e: np.ndarray, grid: CoarseGrid, w: float, alpha: np.ndarray
     """The update ``y`` of step 2-3 of the module docstring from the ZMP error ``e`` at
     ``grid.t`` (rows). Returns ``(y_start (m1+1, 2), y_cycle (m2, 2), dy_S)`` (``dy_S``: slope
     of the cycle's update at ``S``)."""
-    m1, m2 = grid.m1, grid.m2
+    m1 = grid.m1
     c = -1.0 / alpha
     F, B, Fc, Bc, es = _two_sided(e, grid, w)
     y_cyc = c * 0.5 * (Fc + Bc)
@@ -367,4 +367,5 @@ def correct(wm, evaluate: Evaluate, fs: Footsteps, k: float, S: float, P: float,
         if max(np.abs(ys).max(), np.abs(yc).max()) < TOL:
             iterations = n  # one more check pass, then stop
     _, off, m, pmb, margin, n_best = best
+    assert first is not None  # set by the first pass, as best is
     return Correction(off, t, pmb, m["zmp"], margin, m["support"], m, n_best, alpha, w, first)

@@ -16,7 +16,16 @@ from pathlib import Path
 
 from exowalk.errors import ExowalkError
 from exowalk.sweep.grid import Axis, Grid, Point, build_points, config_data, parse_controllers, parse_param, parse_seeds
-from exowalk.sweep.results import CSV_NAME, JSON_NAME, CsvWriter, command_line, read_done, read_json, versions, write_json
+from exowalk.sweep.results import (
+    CSV_NAME,
+    JSON_NAME,
+    CsvWriter,
+    command_line,
+    read_done,
+    read_json,
+    versions,
+    write_json,
+)
 from exowalk.sweep.runner import BACKENDS, check_backend, make_jobs, run_job, run_jobs
 
 
@@ -35,7 +44,14 @@ def _progress(total: int, enabled: bool):
     if not (enabled and sys.stderr.isatty()):
         return None
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[last]}"),
                     TimeElapsedColumn(), TimeRemainingColumn(), console=Console(stderr=True))
