@@ -73,7 +73,7 @@ class CycleLog:
         self._closed = False
         self.writer = subprocess.Popen(
             [sys.executable, W.__file__, self._ring, str(self.path), str(self.capacity), str(len(self.columns)),
-             repr(self.flush), json.dumps(self._spec)],
+             repr(self.flush), json.dumps(self._spec), str(os.getpid())],
             stdin=subprocess.DEVNULL, close_fds=True, start_new_session=True)  # Ctrl-C is the loop's
         t0 = time.monotonic()
         while not self._hdr[W.READY]:  # its start-up (imports) happens now, not in the loop's time

@@ -1,16 +1,17 @@
 """The log's formatting process: reads the shared ring of :class:`~exowalk.hardware.log.CycleLog`
 and appends CSV lines to the log file.
 
-Run as a script (``python log_writer.py RING CSV CAPACITY NCOLS FLUSH SPEC``: it imports only
-NumPy, not exowalk, so it starts in a fraction of a second). The ring file holds a header of four
-int64 -- ``head`` (rows committed by the loop), ``tail`` (rows written here), ``closed`` (set by
-the loop's process at the end), ``ready`` (set here once started: the loop starts after it, so
-this process's start-up is not in the loop's time) -- then ``CAPACITY x NCOLS`` float64 rows. Every ``FLUSH``
-seconds the rows ``tail .. head`` are formatted (``SPEC``: JSON with the printf line and the
-code -> name tables of text columns) and handed to the kernel with one ``os.write`` per chunk;
-``tail`` is then advanced, which frees the rows for the loop. ``fsync`` once a second. When the
-loop's process has closed the log or died (``kill -9``: this process is re-parented), what is
-left in the ring is written, the ring file removed, and the process exits.
+Run as a script, ``python log_writer.py RING CSV CAPACITY NCOLS FLUSH SPEC PID`` (``PID``: the
+loop's process). It imports only NumPy, not exowalk, so it starts in a fraction of a second.
+The ring file holds a header of four int64 -- ``head`` (rows committed by the loop), ``tail``
+(rows written here), ``closed`` (set by the loop's process at the end), ``ready`` (set here
+once started: the loop starts after it, so this start-up is not in the loop's time) -- then
+``CAPACITY x NCOLS`` float64 rows. Every ``FLUSH`` seconds the rows ``tail .. head`` are
+formatted (``SPEC``: JSON with the printf line and the code -> name tables of text columns) and
+handed to the kernel with one ``os.write`` per chunk; ``tail`` is then advanced, which frees
+the rows for the loop. ``fsync`` once a second. When the loop's process has closed the log or
+died (``kill -9``: this process is re-parented, its parent is no longer ``PID``), what is left
+in the ring is written, the ring file removed, and the process exits.
 """
 
 from __future__ import annotations
@@ -71,13 +72,13 @@ def write_rows(fd: int, rows: np.ndarray, capacity: int, a: int, b: int, fmt_row
 
 
 def main(argv: list[str]) -> int:
-    ring, csv, capacity, ncols, flush, spec = argv
+    ring, csv, capacity, ncols, flush, spec, parent = argv
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a stop is the loop's business; it closes the log
     capacity, ncols, flush = int(capacity), int(ncols), float(flush)
     fmt_rows = formatter(json.loads(spec))
     hdr, rows, mm = open_ring(ring, capacity, ncols)
     fd = os.open(csv, os.O_WRONLY | os.O_APPEND)
-    parent = os.getppid()
+    parent = int(parent)  # the loop's process (passed: it may be gone before this line runs)
     tail = int(hdr[TAIL])
     hdr[READY] = 1
     last_sync = time.monotonic()
