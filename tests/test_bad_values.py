@@ -6,10 +6,10 @@ value, a 2 s ``exowalk simulate``) must then either run (exit 0) or refuse it in
 on stderr (exit 2) -- never a traceback -- and no output file may hold a non-finite number.
 A value the config refuses must be named in that line by its dotted path.
 
-The commands run in-process (``exowalk.cli.main``). The default run changes each value of a
-walk shortened to ``gait.duration = 15`` s (the initial step and two repeated cycles: the
-same planner code, a third of the rows to write) and skips the figures; the ``slow`` sweep
-runs every case on the configuration exactly as ``config show`` prints it, with figures.
+The commands run in-process (``exowalk.cli.main``) on a walk shortened to ``gait.duration =
+15`` s (the initial step and two repeated cycles: the same planner code, a third of the rows
+to write), without figures; the ``slow`` test draws the plan's figures for each accepted
+value of a field the plan reads (gait, body, plant).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import copy
 import io
 import json
 import math
+import re
 import tomllib
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
@@ -146,14 +147,14 @@ def _refused(cfg: dict) -> bool:
 
 
 def _sweep_case(tmp_path: Path, path: str, idx, value, figures: bool) -> None:
-    cfg = with_value(BASE if figures else SHORT, path, idx, value)
+    cfg = with_value(SHORT, path, idx, value)
     f = tmp_path / "config.toml"
     f.write_text(tomli_w.dumps(cfg))
     refused = _refused(cfg)
     plan_out = tmp_path / "plan"
     fig = "--figures" if figures else "--no-figures"
     check_run(["plan", "--out", str(plan_out), "--config", str(f), fig], plan_out, path, refused)
-    if path.split(".")[0] in ("plant", "control"):
+    if path.split(".")[0] in ("plant", "control") and not figures:
         controller = "arc" if path.startswith("control.arc.") else "pd"
         sim_out = tmp_path / "sim"
         check_run(["simulate", "--out", str(sim_out), "--config", str(f), "--duration", "2",
@@ -174,8 +175,10 @@ def test_bad_value_is_one_line_or_runs(tmp_path, path, idx, value):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("path", "idx", "value"), CASES)
-def test_bad_value_full_config_with_figures(tmp_path, path, idx, value):
+@pytest.mark.parametrize(("path", "idx", "value"), [
+    c for c in CASES
+    if c.values[0].split(".")[0] in ("gait", "body", "plant") and not _refused(with_value(SHORT, *c.values))])
+def test_accepted_value_plans_with_figures(tmp_path, path, idx, value):
     _sweep_case(tmp_path, path, idx, value, figures=True)
 
 
@@ -185,5 +188,5 @@ def test_one_line_names_field_and_range():
                         ("body.foot_length", math.inf), ("plant.exo.hip_bracket_mass", math.inf)]:
         with pytest.raises(ExowalkError) as e:
             config_from_dict(with_value(BASE, path, None, value))
-        assert str(e.value).startswith(f"{path}: must be a finite number in ")
-        assert "]" in str(e.value) or ")" in str(e.value)
+        assert re.match(rf"{re.escape(path)}: must be a (positive |non-negative )?finite number in [\[(]\S+, \S+[\])]",
+                        str(e.value)), str(e.value)
