@@ -230,7 +230,8 @@ def test_sim_backend_holds_its_period_for_two_seconds(tmp_path):
     bus = open_backend("sim", cfg, q0=np.zeros(6))
     res, d, _ = _run(tmp_path, cfg, duration=2.0, bus=bus, traj=traj)
     lat = res.timing["lateness_us"]
-    print(f"\nsim backend ({source} reference), 2 s at 1 kHz, PD: lateness p50 {lat['p50']:.1f} us, p99 {lat['p99']:.1f} us, "
+    print(f"\nsim backend ({source} reference), 2 s at 1 kHz, PD: lateness p50 {lat['p50']:.1f} us, "
+          f"p99 {lat['p99']:.1f} us, "
           f"p99.9 {lat['p999']:.1f} us, max {lat['max']:.1f} us; compute p50 {res.timing['compute_us']['p50']:.1f} us; "
           f"overruns {res.timing['overruns']}; skipped {res.timing['skipped_ticks']}")
     assert res.safety == "ok", res.timing["events"]

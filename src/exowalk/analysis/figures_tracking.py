@@ -55,7 +55,8 @@ def tracking_figure(df: pd.DataFrame, joints: tuple[str, str], path: Path, title
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.9, wspace=0.2, hspace=0.1)  # fixed: tight_layout was 40% of the figure
+    # fixed margins: tight_layout was 40% of the figure's time
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.9, wspace=0.2, hspace=0.1)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -104,8 +105,9 @@ def tracking_sections(out_dir: str | Path, label: str | None = None,
         fname = f"fig{num}_{name}.png"
         a, b = (JOINT_LONG_NAMES[j] for j in pair)
         tracking_figure(df, pair, out / fname, f"Fig. {num} ({name}): {a} and {b}")
-        figs.append(Figure(os.path.relpath(out / fname, rel), f"Fig. {num} ({name}): desired (red) and actual (blue) angle and "
-                                  f"tracking error of {a} and {b}, in degrees."))
+        figs.append(Figure(os.path.relpath(out / fname, rel),
+                           f"Fig. {num} ({name}): desired (red) and actual (blue) angle and "
+                           f"tracking error of {a} and {b}, in degrees."))
     fname = f"fig10_{name}.png"
     torque_figure(df, out / fname, f"Fig. 10 ({name}): control input", limits)
     figs.append(Figure(os.path.relpath(out / fname, rel), f"Fig. 10 ({name}): applied torque per joint, left and right "

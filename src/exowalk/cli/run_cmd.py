@@ -17,12 +17,17 @@ from exowalk.control.registry import names as controller_names
 def run(
     out: OutOpt,
     backend: Annotated[
-        Optional[str], typer.Option("--backend", help="sim | mock | canopen | ethercat (default: hardware.backend, sim)")
+        Optional[str],
+        typer.Option("--backend", help="sim | mock | canopen | ethercat (default: hardware.backend, sim)")
     ] = None,
     duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Walk this many seconds (start included), then stop into standing; default: until Ctrl-C.")
+        Optional[float],
+        typer.Option("--duration", help="Walk this many seconds (start included), then stop into standing; "
+                     "default: until Ctrl-C.")
     ] = None,
-    controller: Annotated[str, typer.Option("--controller", help="Controller name: " + ", ".join(controller_names()) + ".")] = "pd",
+    controller: Annotated[
+        str, typer.Option("--controller", help="Controller name: " + ", ".join(controller_names()) + ".")
+    ] = "pd",
     config: ConfigOpt = None,
     realtime: Annotated[
         Optional[bool],
@@ -76,7 +81,8 @@ def run(
     (folder / "timing.json").write_text(json.dumps(tm, indent=2, default=float) + "\n")
     lat = tm["lateness_us"]
     print(
-        f"{res.cycles} cycles; lateness p50 {lat.get('p50', float('nan')):.1f} us, p99 {lat.get('p99', float('nan')):.1f} us, "
+        f"{res.cycles} cycles; lateness p50 {lat.get('p50', float('nan')):.1f} us, "
+        f"p99 {lat.get('p99', float('nan')):.1f} us, "
         f"p99.9 {lat.get('p999', float('nan')):.1f} us, max {lat.get('max', float('nan')):.1f} us; "
         f"overruns {tm['overruns']}; safety {res.safety} ({res.trip}); {res.stop_reason}; "
         f"ended {tm.get('final_phase', '?')}",

@@ -132,7 +132,9 @@ def simulate(
     duration: DurationOpt = None,
     seed: SeedOpt = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write Figs. 7-10 as PNG.")] = True,
-    log_format: Annotated[str, typer.Option("--log-format", help="csv (log.csv), parquet (log.parquet, same columns) or both.")] = "csv",
+    log_format: Annotated[
+        str, typer.Option("--log-format", help="csv (log.csv), parquet (log.parquet, same columns) or both.")
+    ] = "csv",
     plant: PlantOpt = None,
     config: ConfigOpt = None,
 ) -> None:

@@ -58,7 +58,8 @@ def sweep(
     param: Annotated[
         Optional[list[str]],
         typer.Option("--param", help="PATH=V1,V2,...: a dotted config path and its values (repeat for a "
-                     "grid). A scalar for a per-joint list sets all six joints; a list literal \\[a,b,c,d,e,f] sets each.",
+                     "grid). A scalar for a per-joint list sets all six joints; a list literal "
+                     "\\[a,b,c,d,e,f] sets each.",
                      show_default=False),
     ] = None,
     seed: Annotated[
@@ -78,7 +79,9 @@ def sweep(
         Optional[str], typer.Option("--ray-address", help="Ray cluster address (default: a local Ray).",
                                     show_default=False)
     ] = None,
-    resume: Annotated[bool, typer.Option("--resume", help="Keep the jobs already in DIR/sweep.csv, run the rest.")] = False,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Keep the jobs already in DIR/sweep.csv, run the rest.")
+    ] = False,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write sweep.png.")] = True,
     plant: PlantOpt = None,
     config: ConfigOpt = None,

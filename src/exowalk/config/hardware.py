@@ -153,13 +153,17 @@ class SafetyConfig(StrictModel):
         default_factory=lambda: [0.35] * N_JOINTS, description="|q - q_ref| limit [rad]"
     )
     jump_limit: PositiveFloat = Field(0.02, description="largest believable encoder step per cycle [rad]")
-    stuck_cycles: PositiveInt = Field(250, description="cycles of an unchanged reading, while the reference moves, that mean a stuck encoder")
+    stuck_cycles: PositiveInt = Field(
+        250, description="cycles of an unchanged reading, while the reference moves, that mean a stuck encoder"
+    )
     stuck_speed: PositiveFloat = Field(0.1, description="reference speed above which a joint must move [rad/s]")
     max_stale_cycles: PositiveInt | None = Field(
         None, le=10000, description="more stale samples in a row than this trip stale_feedback; default: the "
         "periods a joint at its velocity limit takes to cross soft_zone, at least 2 (19 at 1 ms, 4 at 4 ms)",
     )
-    watchdog_periods: PositiveFloat = Field(20.0, description="a gap between cycle starts above this many periods trips")
+    watchdog_periods: PositiveFloat = Field(
+        20.0, description="a gap between cycle starts above this many periods trips"
+    )
     safe_damping: list[float] = Field(
         default_factory=lambda: [5.0] * N_JOINTS, description="damping of the safe state [N m s/rad]"
     )

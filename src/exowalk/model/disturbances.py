@@ -65,7 +65,8 @@ def nonperiodic(n: int, dt: float, cfg: DisturbanceConfig, seed: int) -> np.ndar
     return out
 
 
-def disturbance_table(cfg: DisturbanceConfig, period: float, dt: float, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def disturbance_table(cfg: DisturbanceConfig, period: float, dt: float, n: int,
+                      seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(D, D_d), each (n, 6), at t = k dt; zeros if the disturbances are disabled."""
     if not cfg.enabled:
         z = np.zeros((n, N_JOINTS))

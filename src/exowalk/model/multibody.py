@@ -178,7 +178,8 @@ def pelvis_motion(pos: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return vel, acc
 
 
-def multibody_zmp(cfg: ExowalkConfig, plan, every: float = 0.01, wm: WalkingModel | None = None) -> dict[str, np.ndarray]:
+def multibody_zmp(cfg: ExowalkConfig, plan, every: float = 0.01,
+                  wm: WalkingModel | None = None) -> dict[str, np.ndarray]:
     """The multibody ZMP of a :class:`~exowalk.planning.GaitPlan`, every ``every`` seconds
     (rounded to whole plan samples; ``every <= dt`` takes every sample).
 

@@ -100,7 +100,8 @@ def run_job(job: dict) -> dict:
     except Exception as err:  # noqa: BLE001 - a failing job is a result, not the sweep's end
         text = str(err) if isinstance(err, ExowalkError) else f"{type(err).__name__}: {err}"
         tb = traceback.extract_tb(err.__traceback__)
-        where = f" [{os.path.basename(tb[-1].filename)}:{tb[-1].lineno}]" if tb and not isinstance(err, ExowalkError) else ""
+        where = (f" [{os.path.basename(tb[-1].filename)}:{tb[-1].lineno}]"
+                 if tb and not isinstance(err, ExowalkError) else "")
         out.update(status="error", error=(text + where).replace("\n", " ")[:500])
     out["wall_s"] = time.perf_counter() - wall0
     return out
