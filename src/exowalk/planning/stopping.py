@@ -187,6 +187,7 @@ def plan_stop(plan, cfg: ExowalkConfig, step: int, t_shift: float | None = None)
     a = fs.half_spacing
     box = (0.5 * body.foot_length, a + 0.5 * body.foot_width)
     if step < 0:
+        assert t_shift is not None, "the weight shift back (step = -1) needs t_shift"
         ts = float(t_shift)
         ev0 = ref.evaluate(np.array([ts]))
         A = np.stack([ev0["zeta"][0], ev0["zetad"][0], ev0["zetadd"][0]])
