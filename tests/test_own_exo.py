@@ -175,3 +175,15 @@ def test_the_doc_walks_the_same_commands():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "own-exoskeleton.md").read_text()
     for cmd in ("exowalk model export", "exowalk tune", "exowalk plan", "exowalk simulate", "exowalk compare"):
         assert re.search(rf"{cmd} .*--config examples/my_exo/my_exo.toml", doc), cmd
+
+
+def test_a_urdf_mujoco_rejects_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(URDF.read_text().replace('<parent link="left_thigh"/>', '<parent link="nope"/>'))
+    toml = tmp_path / "bad.toml"
+    toml.write_text(TOML.read_text().replace('path = "my_exo.urdf"', f'path = "{bad}"'))
+    with pytest.raises(SystemExit) as e:
+        main(["model", "export", "--format", "mjcf", "--out", str(tmp_path / "x.xml"), "--config", str(toml)])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "plant.user_model.path: MuJoCo rejected bad.urdf" in err

@@ -62,6 +62,10 @@ def _check_masses(root: ET.Element, kind: str, path: Path) -> None:
                     raise bad(attr, owner, el.get(attr))
 
 
+def _one_line(err: Exception) -> str:
+    return "; ".join(line.strip() for line in str(err).splitlines() if line.strip())
+
+
 def _signs(ucfg: UserModelConfig) -> dict[str, int]:
     """exowalk joint -> +1 / -1 (unset joints: +1)."""
     given = getattr(ucfg, "signs", None) or {}
@@ -104,7 +108,7 @@ def user_spec(ucfg: UserModelConfig) -> "mujoco.MjSpec":
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as err:
-        raise ExowalkError(f"{FIELD}.path", f"MuJoCo rejected {path.name}: {err}") from None
+        raise ExowalkError(f"{FIELD}.path", f"MuJoCo rejected {path.name}: {_one_line(err)}") from None
     if kind == "urdf":
         # keep links on fixed joints as bodies (MuJoCo would fuse the pelvis into the world and
         # drop its mass): the model's mass is the URDF's, and every link keeps its name
@@ -127,7 +131,7 @@ def load_user_mujoco(ucfg: UserModelConfig) -> tuple[mujoco.MjModel, dict[str, s
     try:
         m = spec.compile()
     except ValueError as err:
-        raise ExowalkError(f"{FIELD}.path", f"MuJoCo rejected {path.name}: {err}") from None
+        raise ExowalkError(f"{FIELD}.path", f"MuJoCo rejected {path.name}: {_one_line(err)}") from None
     for j in JOINTS:
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, ucfg.joints[j])
         if jid < 0:
