@@ -142,7 +142,7 @@ def test_smoother_inverts_the_cart_table():
 def test_random_feasible_gaits_keep_the_margin(T_S, L_S, stretch, h_f):
     T_S, L_S, stretch, h_f = round(T_S, 2), round(L_S, 2), round(stretch, 1), round(h_f, 3)
     cfg = config_from_dict({**GROUND, "gait": {
-        "stretch": stretch, "duration": 25.0,
+        "stretch": stretch, "duration": 45.0,  # room for the extra cycles a retimed start may need
         "step": {"T_S": T_S, "L_S": L_S, "h_f": h_f},
         "initial_step": {"T_S": T_S / 2, "L_S": L_S / 2, "h_f": h_f}}})
     p = plan_gait(cfg)
