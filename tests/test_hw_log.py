@@ -83,6 +83,19 @@ def test_read_log_drops_a_cut_last_line(tmp_path):
     assert list(d.cycle) == [0, 1]
 
 
+def _settled(path: Path, quiet: float = 0.3, limit: float = 10.0) -> None:
+    """Wait until ``path`` has not grown for ``quiet`` seconds."""
+    t0 = time.time()
+    size, since = -1, time.time()
+    while time.time() - t0 < limit:
+        now = path.stat().st_size
+        if now != size:
+            size, since = now, time.time()
+        elif time.time() - since >= quiet:
+            return
+        time.sleep(0.02)
+
+
 def _kill_once(tmp: Path, wait: float) -> tuple[pd.DataFrame, float, dict]:
     out = tmp / f"run{wait:.3f}"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -105,6 +118,7 @@ def _kill_once(tmp: Path, wait: float) -> tuple[pd.DataFrame, float, dict]:
         t_kill = time.time()
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
+        _settled(log)  # the writer process writes what the loop had committed, then exits
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -74,7 +74,8 @@ class CycleLog:
         self.writer = subprocess.Popen(
             [sys.executable, W.__file__, self._ring, str(self.path), str(self.capacity), str(len(self.columns)),
              repr(self.flush), json.dumps(self._spec), str(os.getpid())],
-            stdin=subprocess.DEVNULL, close_fds=True, start_new_session=True)  # Ctrl-C is the loop's
+            stdin=subprocess.DEVNULL, close_fds=True, start_new_session=True,  # Ctrl-C is the loop's
+            env=dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1"))  # one thread
         t0 = time.monotonic()
         while not self._hdr[W.READY]:  # its start-up (imports) happens now, not in the loop's time
             if self.writer.poll() is not None or time.monotonic() - t0 > 30.0:

@@ -171,7 +171,7 @@ class RealtimeLoop:
         self.quiet = Quiet()
         self.quiet.__enter__()
         self.rt = Realtime(cfg.realtime, cfg.cpu, cfg.priority)
-        self.rt_report = self.rt.apply()
+        self.rt_report = self.rt.apply(processes=[self.log.writer.pid])  # the writer off the loop's CPU
 
     def _teardown(self) -> None:
         self.rt.undo()
@@ -203,8 +203,7 @@ class RealtimeLoop:
 
     # -- one cycle, step by step --------------------------------------------------------------------
     def _wait(self) -> None:
-        self.clock.wait_until(self.deadline, self.spin)
-        self.start_ns = self.clock.now_ns()
+        self.start_ns = self.clock.wait_until(self.deadline, self.spin)
         self.start_wall = time.time()
         self.c0 = time.perf_counter_ns()
         self.lateness = (self.start_ns - self.deadline) * 1e-9

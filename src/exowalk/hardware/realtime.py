@@ -14,7 +14,7 @@ GIL switch interval (``sys.setswitchinterval``) to ``switch_interval``. The loop
 :meth:`Quiet.collect_young` in its idle time, so that cyclic garbage made during a long run
 (exceptions, events) is still reclaimed, a generation-0 collection at a time (microseconds).
 
-Clocks (``now_ns``, ``wait_until(deadline_ns, spin_ns)``): :class:`MonotonicClock` is
+Clocks (``now_ns``, ``wait_until(deadline_ns, spin_ns)`` -> the time the wait ended): :class:`MonotonicClock` is
 ``CLOCK_MONOTONIC`` with a hybrid wait (sleep until ``spin`` before the deadline, busy-wait
 the rest: the sleep's wake-up jitter is absorbed by the spin). :class:`VirtualClock` is a
 simulated clock for tests and faster-than-real-time runs: waiting sets the time to the
@@ -61,13 +61,15 @@ class Realtime:
         self._locked = False
         self._moved: list[int] = []
 
-    def apply(self, helpers: list[int] | None = None, writer: int | None = None) -> dict[str, str]:
+    def apply(self, helpers: list[int] | None = None, writer: int | None = None,
+              processes: list[int] = ()) -> dict[str, str]:
         """Set up the calling thread; move the other threads (``helpers``: native ids, default
-        all) off its CPU; ``writer`` (a native thread id) runs FIFO ten levels lower."""
+        all) and the helper ``processes`` (the log writer) off its CPU; ``writer`` (a native
+        thread id) runs FIFO ten levels lower."""
         if not self.enable:
             self.report = {k: "off (hardware.realtime = false)" for k in FEATURES}
             return self.report
-        self._pin(helpers)
+        self._pin(helpers, list(processes))
         self._fifo(writer)
         libc = _libc()
         if libc is not None and libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
@@ -82,7 +84,7 @@ class Realtime:
             self.report["timer_slack"] = "not permitted"
         return self.report
 
-    def _pin(self, helpers: list[int] | None) -> None:
+    def _pin(self, helpers: list[int] | None, processes: list[int]) -> None:
         try:
             allowed = sorted(os.sched_getaffinity(0))
             cpu = allowed[-1] if self.cpu is None else self.cpu
@@ -98,7 +100,7 @@ class Realtime:
                     helpers = [int(t) for t in os.listdir("/proc/self/task") if int(t) != me]
                 except OSError:
                     helpers = []
-            for tid in helpers:
+            for tid in list(helpers) + processes:  # a process: its main thread, the one that works
                 try:
                     os.sched_setaffinity(tid, others)
                     self._moved.append(tid)
@@ -184,13 +186,16 @@ class MonotonicClock:
     def __init__(self):
         self.now_ns = time.monotonic_ns
 
-    def wait_until(self, deadline: int, spin: int) -> None:
+    def wait_until(self, deadline: int, spin: int) -> int:
+        """Wait for ``deadline`` [ns]; returns the time the wait ended (the cycle's start)."""
         mono = time.monotonic_ns
         rem = deadline - mono() - spin
         if rem > 0:
             time.sleep(rem * 1e-9)
-        while mono() < deadline:
-            pass
+        now = mono()
+        while now < deadline:
+            now = mono()
+        return now
 
 
 class VirtualClock:
@@ -204,9 +209,10 @@ class VirtualClock:
     def now_ns(self) -> int:
         return self._t
 
-    def wait_until(self, deadline: int, spin: int) -> None:
+    def wait_until(self, deadline: int, spin: int) -> int:
         if deadline > self._t:
             self._t = deadline
+        return self._t
 
 
 class Histogram:
