@@ -148,3 +148,31 @@ def test_plan_key_sees_the_drive_not_the_seed():
     assert plan_key(config_from_dict({"plant": {"seed": 7}})) == base
     assert plan_key(config_from_dict({"plant": {"drive": {"max_motor_speed_rpm": 4000.0}}})) != base
     assert plan_key(config_from_dict({"plant": {"condition": "ground"}})) != base
+
+
+def test_double_support_splits_the_weight_by_the_zmp_between_the_feet():
+    """Standing on parallel legs with the COM off the middle: each leg carries the share of the
+    weight given by where the COM (the static ZMP) lies between the foot centres."""
+    import pinocchio as pin
+
+    cfg = ExowalkConfig()
+    wm = walking_model_for(cfg)
+    model, data = wm.model, wm.model.createData()
+    q6 = np.array([0.1, 0.2, 0.1, 0.2, 0.0, 0.0])
+    for dy in (0.0, 0.03, -0.05):
+        pelvis = np.array([0.0, dy, 0.9])
+        q = wm.config(pelvis, q6)
+        pin.framesForwardKinematics(model, data, q)
+        feet = np.array([[data.oMf[wm.frames[f]].translation[:2] for f in ("l_ankle", "r_ankle")]])
+        z = np.zeros((1, 6))
+        m = {"pelvis": pelvis[None], "pelvis_vel": np.zeros((1, 3)), "pelvis_acc": np.zeros((1, 3)),
+             "q": q6[None], "dq": z, "ddq": z, "support": np.array([0])}
+        tau = stance_torques(wm, m, np.zeros((1, 2)), feet)[0]
+        c = pin.centerOfMass(model, data, q)[:2]
+        cl, cr = feet[0]
+        s = float((c - cr) @ (cl - cr) / ((cl - cr) @ (cl - cr)))
+        G = pin.computeGeneralizedGravity(model, data, q)[wm.v_index]
+        kl, kr = JOINTS.index("lkp"), JOINTS.index("rkp")
+        assert (tau[kl] - G[kl]) * (1.0 - s) == pytest.approx((tau[kr] - G[kr]) * s, rel=1e-9, abs=1e-9)
+        if dy == 0.0:
+            assert tau[kl] == pytest.approx(tau[kr], rel=1e-9)

@@ -146,12 +146,17 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
             for j, sh, c in ((fl, sl, cl), (fr, 1.0 - sl, cr)):
                 pt = np.array([c[0] + r[0], c[1] + r[1], 0.0])
                 f = sh * F
-                wrench[j] = pin.Force(f, np.cross(pt, f) + np.array([0.0, 0.0, sh * tz]))
+                wrench[j] = pin.Force(f, _cross(pt, f) + np.array([0.0, 0.0, sh * tz]))
         for j in (fl, fr):
             fext[j] = data.oMi[j].actInv(wrench[j]) if wrench.get(j) is not None else pin.Force.Zero()
         tau = pin.rnea(model, data, q, v, a, fext)
         out[i] = tau[wm.v_index]
     return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs 100 us a call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
