@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from exowalk.config.control import ARCConfig
+from exowalk.control.base import StepInputs
 from exowalk.control.errors_kernel import bad_vector, clip_torque, errors_and_ddq
 from exowalk.control.memory import (
     PM_CYCLE,
@@ -366,6 +367,7 @@ class ARCController:
                                   memory=MEM_TIME if self.memory_kind == "time" else MEM_PHASE,
                                   torque_limit=lim, centres=centres)
         self.state = ARCState(n, centres.shape[0])
+        self._inputs = StepInputs(n)
         sig = self.state.sig
         self._signals = {name: sig[i] for i, name in enumerate(SIGNALS)}
         self._signals["input_fault"] = sig[G_FAULT, :1]
@@ -382,17 +384,12 @@ class ARCController:
         st.sig[G_BNORM] = abs(self.cfg.beta0) * math.sqrt(st.beta.shape[1])
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
-        try:
-            return self._tick(t, q, dq, ref.q, ref.dq, ref.ddq, ref.phase)
-        except Exception:  # lists, ints, odd layouts: convert once and retry (slow path)
-            f = lambda x: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))  # noqa: E731
-            return self._tick(float(t), f(q), f(dq), f(ref.q), f(ref.dq), f(ref.ddq),
-                              float(getattr(ref, "phase", -1.0)))
-
-    def _tick(self, t, q, dq, qd, dqd, ddqd, phase) -> np.ndarray:
+        x = self._inputs
+        x.load(q, dq, ref)  # own buffers: one array type for the kernel (control.base.StepInputs)
         p, s, pm = self.params, self.state, self._pm
-        arc_step_kernel(t, q, dq, qd, dqd, ddqd, phase, p.rows, p.flags, p.scalars, p.centres,
-                        self._tbuf, pm.buf, pm.stamp, pm.state, s.beta, s.st, s.misc, s.tmp, s.wx, s.tau, s.sig)
+        arc_step_kernel(float(t), x.q, x.dq, x.qd, x.dqd, x.ddqd, float(getattr(ref, "phase", -1.0)),
+                        p.rows, p.flags, p.scalars, p.centres, self._tbuf, pm.buf, pm.stamp, pm.state,
+                        s.beta, s.st, s.misc, s.tmp, s.wx, s.tau, s.sig)
         return s.tau
 
     def signals(self) -> dict[str, np.ndarray]:

@@ -52,6 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from exowalk.control.base import StepInputs
 from exowalk.control.errors_kernel import bad_vector, clip_torque, errors_and_ddq
 from exowalk.control.inertia import md_eval
 from exowalk.control.rbf import rbf_features, rbf_output
@@ -346,6 +347,7 @@ class ARCModelController:
         self.design = design
         self.n = n
         self.state = ARCModelState(params)
+        self._inputs = StepInputs(n)
         st = self.state
         self._signals = {k: st.sig[i] for i, k in enumerate(SIGNALS)}
         self._signals["input_fault"] = st.sig[G_FAULT, :1]
@@ -354,18 +356,12 @@ class ARCModelController:
         self.state.reset()
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref) -> np.ndarray:
+        x = self._inputs
+        x.load(q, dq, ref)  # own buffers: one array type for the kernel (control.base.StepInputs)
         p, s = self.params, self.state
-        try:
-            args = (float(t), q, dq, ref.q, ref.dq, ref.ddq, float(ref.phase))
-            arc_model_kernel(*args, p.rows, p.flags, p.scalars, p.lead, p.taps, p.centres, p.norm, p.beta0,
-                             p.md_desc, p.md_coef, s.mem, s.hist, s.st, s.misc, s.beta, s.tmp, s.wx, s.mds,
-                             s.tau, s.sig)
-        except Exception:  # lists, ints, odd layouts: convert once and retry (slow path)
-            f = lambda x: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))  # noqa: E731
-            arc_model_kernel(float(t), f(q), f(dq), f(ref.q), f(ref.dq), f(ref.ddq),
-                             float(getattr(ref, "phase", -1.0)), p.rows, p.flags, p.scalars, p.lead, p.taps,
-                             p.centres, p.norm, p.beta0, p.md_desc, p.md_coef, s.mem, s.hist, s.st, s.misc,
-                             s.beta, s.tmp, s.wx, s.mds, s.tau, s.sig)
+        arc_model_kernel(float(t), x.q, x.dq, x.qd, x.dqd, x.ddqd, float(getattr(ref, "phase", -1.0)),
+                         p.rows, p.flags, p.scalars, p.lead, p.taps, p.centres, p.norm, p.beta0, p.md_desc,
+                         p.md_coef, s.mem, s.hist, s.st, s.misc, s.beta, s.tmp, s.wx, s.mds, s.tau, s.sig)
         return s.tau
 
     def signals(self) -> dict[str, np.ndarray]:

@@ -29,3 +29,26 @@ class Controller(Protocol):
 
     def signals(self) -> dict[str, np.ndarray]:
         """Internal signals to log, by name (e.g. ``phi``, ``qhat2``), as arrays per joint."""
+
+
+class StepInputs:
+    """A controller's own copies of one tick's inputs (q, dq, q_d, dq_d, ddq_d), preallocated.
+
+    Copying into them (no allocation) means a numba kernel always sees the same array type,
+    whatever the caller passes: read-only rows of a ``JointTrajectory``, views, lists. numba
+    compiles one specialisation per argument type, and a new one met inside the real-time loop
+    (a read-only reference array, say) costs seconds to compile, or ~20 ms to load from the
+    cache: a watchdog trip. With these buffers the warm-up call compiles the only one."""
+
+    def __init__(self, n: int):
+        self.q, self.dq, self.qd, self.dqd, self.ddqd = (np.zeros(n) for _ in range(5))
+
+    def load(self, q, dq, ref) -> None:
+        try:
+            self.q[:] = q
+            self.dq[:] = dq
+            self.qd[:] = ref.q
+            self.dqd[:] = ref.dq
+            self.ddqd[:] = ref.ddq
+        except (ValueError, TypeError):
+            raise ValueError(f"q, dq and the reference must have {self.q.size} values each (one per joint)") from None

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from exowalk.config.control import PDConfig
+from exowalk.control.base import StepInputs
 from exowalk.errors import ExowalkError
 from exowalk.reference import Reference
 
@@ -52,13 +53,16 @@ class PDController:
         self.K_cd = np.array(cfg.K_cd, dtype=np.float64)
         self._tau = np.zeros(self.K_cp.size)
         self._fault = np.zeros(1)
+        self._inputs = StepInputs(self.K_cp.size)
 
     def reset(self) -> None:
         self._tau[:] = 0.0
         self._fault[0] = 0.0
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
-        ok = pd_kernel(q, dq, ref.q, ref.dq, self.K_cp, self.K_cd, self._tau)
+        x = self._inputs
+        x.load(q, dq, ref)  # own buffers: one array type for the kernel (control.base.StepInputs)
+        ok = pd_kernel(x.q, x.dq, x.qd, x.dqd, self.K_cp, self.K_cd, self._tau)
         self._fault[0] = 0.0 if ok else 1.0
         return self._tau
 
@@ -100,9 +104,8 @@ class PDFFController(PDController):
         self._ff = np.zeros(self.K_cp.size)
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
-        ok = pd_kernel(q, dq, ref.q, ref.dq, self.K_cp, self.K_cd, self._tau)
-        self._fault[0] = 0.0 if ok else 1.0
-        if ok:
+        super().step(t, q, dq, ref)
+        if self._fault[0] == 0.0:
             k = _ff_index(float(t), float(ref.phase), self.dt, self.k0, self.ticks, self.tau_ff.shape[0])
             self._ff[:] = self.tau_ff[k]
             self._tau += self._ff
