@@ -18,7 +18,8 @@ runs the same loop faster than real time for tests). Each cycle is the same name
    supervisor), ``fade`` (start the fade), ``stop`` (trip OVERRUN -> DAMPING); whatever the
    policy, more than ``max_consecutive_overruns`` in a row trip the supervisor;
 7. ``_finish``    the end test (ten cycles after ``done``, or the safety state OFF), then the
-   idle-time chores: keys, a young-generation garbage collection when due;
+   idle-time chores: keys, the stopping step of a stop just requested, a young-generation
+   garbage collection when due;
 
 and at the end ``_timing`` writes timing.json. A normal stop (first SIGINT, SIGTERM, ``q``, the
 end of ``duration``) goes to the session (stop into standing); a second SIGINT, SIGUSR1 or the
@@ -333,6 +334,8 @@ class RealtimeLoop:
                 sup.request_estop()
             elif key == "stop":
                 self.request_stop("key q")
+        if self.session.needs_plan:  # a stop was requested: its stopping step, in the slack
+            self.session.prepare()
         if self.deadline - self.clock.now_ns() > self.spin + 200_000:
             self.quiet.collect_young()
         return False

@@ -153,8 +153,6 @@ class Session:
                 self.phase = m
         self.t_gait = t - self.ramp_time
         if m == GAIT:
-            if self.stop_pending and self._sel is None:
-                self._select(ref)
             if self.t_gait >= self._t_switch:
                 m = self.motion = STOPPING
                 if self.phase == GAIT:
@@ -204,9 +202,21 @@ class Session:
         ref.t = 0.0
         ref.phase = -1.0  # no gait phase during the ramp
 
-    def _select(self, ref: Reference) -> None:
-        """The stopping step a request now walks (rare: may allocate)."""
-        t_g = self.t_gait
+    @property
+    def needs_plan(self) -> bool:
+        """A stop is pending and its stopping step not chosen yet (the loop calls :meth:`prepare`
+        in the slack of the cycle)."""
+        return self.stop_pending and self._sel is None and self.motion == GAIT
+
+    def prepare(self) -> None:
+        """Choose (or, without a plan, compute) the stopping step of the pending stop, for the
+        next cycle on: off the cycle's critical path (it allocates; the joint-space stop takes
+        about a millisecond)."""
+        ref = Reference()
+        self._select(ref, self.t_gait + self.cfg.period)
+
+    def _select(self, ref: Reference, t_g: float) -> None:
+        """The stopping step a stop walks from gait time ``t_g`` on."""
         st = None
         ts = t_g
         if isinstance(self.stops, StopTable):

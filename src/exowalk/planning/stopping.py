@@ -56,6 +56,7 @@ from exowalk.planning.ankle import swing_shape
 from exowalk.planning.pelvis import pelvis_height
 from exowalk.reference import JointTrajectory
 
+RAMP_PEAK = 1.875  # max ds/du of the minimum-jerk quintic
 SETTLE_TOL = 1e-4  # [m] |x - m| at which the COM counts as arrived (midpoint fallback only)
 SHIFT_GRID = 10  # switch times per weight shift
 
@@ -259,23 +260,28 @@ def plan_stop(plan, cfg: ExowalkConfig, step: int, t_shift: float | None = None)
 
 class JointStop:
     """The joint-space stop (no DCM plan): from the reference ``(q, dq, ddq)`` at the request to
-    ``q_stand`` at rest along the quintic with those end conditions, over the shortest whole
-    number of periods (at least ``T_min``) whose peak speed stays below ``speed`` per joint."""
+    ``q_stand`` at rest along the quintic with those end conditions, over the shortest of
+    ``T_0 1.25^n`` (``T_0`` the ramp's rule; whole periods) whose peak speed stays below
+    ``max(speed, |dq|)`` per joint (no joint faster than the share ``speed`` of its limit or than
+    it already is); if none does, the one with the smallest peak."""
 
     def __init__(self, q0, dq0, ddq0, q_stand, speed: np.ndarray, T_min: float = 0.5, dt: float = 0.001):
         q0, dq0, ddq0 = (np.asarray(v, dtype=np.float64) for v in (q0, dq0, ddq0))
-        d = np.asarray(q_stand, dtype=np.float64) - q0
-        T = max(T_min, float(np.max(1.875 * np.abs(d) / speed)))
-        u = np.linspace(0.0, 1.0, 101)
-        for _ in range(40):
-            c = self._coef(q0, dq0, ddq0, np.asarray(q_stand, dtype=np.float64), T)
-            v = np.abs(sum(j * c[j] * (u[:, None] * T) ** (j - 1) for j in range(1, 6)))
-            if np.all(v.max(axis=0) <= speed):
-                break
-            T *= 1.25
+        q1 = np.asarray(q_stand, dtype=np.float64)
+        bound = np.maximum(speed, np.abs(dq0)) * (1.0 + 1e-9)
+        T0 = max(T_min, float(np.max(RAMP_PEAK * np.abs(q1 - q0) / speed)))
+        # all candidate durations at once (longer is not always slower: the start's velocity
+        # carries on): coefficients (6, n_T, joints), speeds on 33 points of each
+        Ts = T0 * 1.25 ** np.arange(13)[:, None]
+        c = self._coef(q0, dq0, ddq0, q1, Ts)
+        s = np.linspace(0.0, 1.0, 33)[:, None, None] * Ts
+        v = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
+        ratio = (np.abs(v) / bound).max(axis=(0, 2))
+        ok = np.nonzero(ratio <= 1.0)[0]
+        T = float(Ts[ok[0], 0] if len(ok) else Ts[int(np.argmin(ratio)), 0])
         self.T = math.ceil(T / dt - 1e-9) * dt
-        self.c = self._coef(q0, dq0, ddq0, np.asarray(q_stand, dtype=np.float64), self.T)
-        self.q_stand = np.asarray(q_stand, dtype=np.float64).copy()
+        self.c = self._coef(q0, dq0, ddq0, q1, self.T)
+        self.q_stand = q1.copy()
 
     @staticmethod
     def _coef(q0, v0, a0, q1, T):
@@ -287,7 +293,7 @@ class JointStop:
         c3 = (10 * h - 4 * hv * T + 0.5 * ha * T * T) / T**3
         c4 = (-15 * h + 7 * hv * T - ha * T * T) / T**4
         c5 = (6 * h - 3 * hv * T + 0.5 * ha * T * T) / T**5
-        return np.stack([c0, c1, c2, c3, c4, c5])
+        return np.stack(np.broadcast_arrays(c0, c1, c2, c3, c4, c5))
 
     def sample_into(self, s: float, out) -> None:
         """The reference ``s`` seconds after the request (the standing pose from ``T`` on)."""
