@@ -73,6 +73,36 @@ def test_any_values_format_as_pandas_does(f, i, b, tmp_path_factory):
     assert (d / "new.csv").read_bytes() == pandas_csv(cols, d / "old.csv")
 
 
+@settings(max_examples=80, deadline=None)
+@given(f=hnp.arrays(np.float64, st.tuples(st.integers(1, 30), st.integers(1, 5)), elements=floats))
+def test_float_tables_format_as_pandas_does(f, tmp_path_factory):
+    """All-float tables take the numba formatter: the same bytes as pandas (Python's %)."""
+    d = tmp_path_factory.mktemp("fmtf")
+    cols = {f"c{j}": f[:, j].copy() for j in range(f.shape[1])}
+    write_csv(cols, d / "new.csv")
+    assert (d / "new.csv").read_bytes() == pandas_csv(cols, d / "old.csv")
+
+
+def test_numba_formatter_on_ties_extremes_and_signed_zero():
+    """Exact and near ties of the 10th digit, |x| beyond the exact powers of ten, -0, inf, NaN."""
+    from exowalk.io._format import Formatter
+
+    rng = np.random.default_rng(0)
+    blocks = [
+        (rng.integers(1, 10**10, (300, 3)) + 0.5).astype(float),  # exact ties, fixed notation
+        (rng.integers(10**9, 10**10, (300, 3)) * 10 + 5).astype(float),  # exact ties, e+10
+        np.nextafter(np.full((300, 3), 0.5), 1) * 10.0 ** rng.integers(-12, 12, (300, 3)),
+        rng.standard_normal((300, 3)) * 10.0 ** rng.integers(-320, 300, (300, 3)),
+        np.array([[0.0, -0.0, np.inf], [-np.inf, np.nan, 5e-324], [1.7976931348623157e308, 9999999999.5, 1e-5],
+                  [9.9999999995e-5, 0.99999999995, 123456789012.0]]),
+    ]
+    for b in blocks:
+        b = np.ascontiguousarray(b)
+        want = "".join(",".join("" if v != v else "%.10g" % v for v in row) + "\n"  # noqa: UP031
+                       for row in b.tolist()).encode()
+        assert Formatter(*b.shape)(b) == want
+
+
 def test_block_formatting_matches_per_value_percent():
     x = np.array([0.0, -0.0, 1e-5, 123456789012.0, 1 / 3, -2.5e-310, 7.0])
     assert format_rows([x], 0, len(x)) == "".join("%.10g\n" % v for v in x)  # noqa: UP031 - the contract is %

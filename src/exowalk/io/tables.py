@@ -3,11 +3,13 @@
 :func:`write_csv` writes the same bytes as ``pd.DataFrame(cols).to_csv(path, index=False,
 float_format="%.10g")``: a header of the column names, then one line per row, floats as
 ``"%.10g" % x`` (``""`` for NaN, as pandas' ``na_rep``), integers as ``%d``, booleans as
-``True``/``False``. It formats a block of rows with one C-level ``%`` on a repeated row
-template instead of pandas' per-value Python formatter: about 10x faster, byte-identical
-(``tests/test_log_fast.py`` compares the two writers). :func:`write_parquet` writes the same
-columns as Parquet (pyarrow, float64 exactly, no rounding). :func:`read_log` reads whichever of
-``log.parquet`` / ``log.csv`` a folder holds, optionally only some columns.
+``True``/``False``. All-float64 tables (every log) go through the numba formatter of
+:mod:`exowalk.io._format` (the same bytes as Python's ``%``; the rare values it cannot
+round with certainty are formatted by Python), others through one C-level ``%`` per block of
+rows on a repeated row template. ``tests/test_log_fast.py`` compares both with pandas.
+:func:`write_parquet` writes the same columns as Parquet (pyarrow, float64 exactly, no rounding).
+:func:`read_log` reads whichever of ``log.parquet`` / ``log.csv`` a folder holds, optionally only
+some columns.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ import numpy as np
 
 FLOAT_FORMAT = "%.10g"
 LOG_FORMATS = ("csv", "parquet", "both")
-_BLOCK = 4096  # rows formatted per % call (bounds the temporary tuple)
+_BLOCK = 256  # rows per % call: ~28k values, the tuple and the text stay in cache (1.8x faster than 4096)
+_NUMBA_BLOCK = 4096  # rows per call of the numba formatter
 
 
 def _spec(a: np.ndarray) -> str:
@@ -71,6 +74,16 @@ def write_csv(cols: Mapping[str, np.ndarray], path: str | Path) -> Path:
     if any(a.ndim != 1 or len(a) != n for a in arrays):
         raise ValueError("write_csv: every column must be 1-D and of the same length")
     specs = [_spec(a) for a in arrays]
+    if arrays and all(a.dtype == np.float64 for a in arrays):  # a log: numba formats row-major blocks
+        from exowalk.io._format import Formatter
+
+        m = np.column_stack(arrays)
+        fm = Formatter(min(n, _NUMBA_BLOCK) or 1, len(arrays))
+        with open(path, "wb") as fb:
+            fb.write((",".join(names) + "\n").encode())
+            for lo in range(0, n, _NUMBA_BLOCK):
+                fb.write(fm(m[lo:lo + _NUMBA_BLOCK]))
+        return path
     with open(path, "w", newline="") as f:
         f.write(",".join(names) + "\n")
         f.writelines(format_rows(arrays, lo, min(n, lo + _BLOCK), specs) for lo in range(0, n, _BLOCK))
