@@ -36,13 +36,15 @@ def _spec(a: np.ndarray) -> str:
 
 
 def _format_slow(cols: Sequence[np.ndarray], specs: Sequence[str], lo: int, hi: int) -> str:
-    """Rows ``lo:hi`` value by value, NaN as the empty string (pandas' ``na_rep``)."""
+    """Rows ``lo:hi`` value by value, NaN as the empty string (pandas' ``na_rep``; ``""`` when it
+    is a row's only field, as Python's csv module writes it)."""
+    na = '""' if len(cols) == 1 else ""
     lines = []
     for r in range(lo, hi):
         vals = []
         for c, s in zip(cols, specs):
             v = c[r].item()
-            vals.append("" if (isinstance(v, float) and math.isnan(v)) else s % v)
+            vals.append(na if (isinstance(v, float) and math.isnan(v)) else s % v)
         lines.append(",".join(vals))
     return "\n".join(lines) + "\n"
 
@@ -74,7 +76,7 @@ def write_csv(cols: Mapping[str, np.ndarray], path: str | Path) -> Path:
     if any(a.ndim != 1 or len(a) != n for a in arrays):
         raise ValueError("write_csv: every column must be 1-D and of the same length")
     specs = [_spec(a) for a in arrays]
-    if arrays and all(a.dtype == np.float64 for a in arrays):  # a log: numba formats row-major blocks
+    if len(arrays) > 1 and all(a.dtype == np.float64 for a in arrays):  # a log: numba formats row blocks
         from exowalk.io._format import Formatter
 
         m = np.column_stack(arrays)
