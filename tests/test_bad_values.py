@@ -2,7 +2,8 @@
 
 Every numeric value of the effective configuration (for a list, its first value) is set in
 turn to -1, 0, 1e9, inf, nan and "abc". ``exowalk plan`` (and, for a ``plant`` or ``control``
-value, a 2 s ``exowalk simulate``) must then either run (exit 0) or refuse it in one line
+value, a 2 s ``exowalk simulate``; ``--plant ground`` for a ``plant.ground`` value, where it
+acts) must then either run (exit 0) or refuse it in one line
 on stderr (exit 2) -- never a traceback -- and no output file may hold a non-finite number.
 A value the config refuses must be named in that line by its dotted path.
 
@@ -156,9 +157,10 @@ def _sweep_case(tmp_path: Path, path: str, idx, value, figures: bool) -> None:
     check_run(["plan", "--out", str(plan_out), "--config", str(f), fig], plan_out, path, refused)
     if path.split(".")[0] in ("plant", "control") and not figures:
         controller = "arc" if path.startswith("control.arc.") else "pd"
+        plant = ["--plant", "ground"] if path.startswith("plant.ground.") else []  # where they act
         sim_out = tmp_path / "sim"
         check_run(["simulate", "--out", str(sim_out), "--config", str(f), "--duration", "2",
-                   "--no-figures", "--controller", controller], sim_out, path, refused)
+                   "--no-figures", "--controller", controller, *plant], sim_out, path, refused)
 
 
 def test_every_numeric_field_is_walked():
