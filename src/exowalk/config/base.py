@@ -95,6 +95,7 @@ class Range:
 
 def _num(x: float) -> str:
     """``x`` as ``:g`` writes it, or in full where that would round an integer (2**32 - 1)."""
+    x = float(x)
     text = f"{x:g}"
     return str(int(x)) if x.is_integer() and float(text) != x else text
 
@@ -206,6 +207,20 @@ def _check(v: Any, rng: Range, is_list: bool, integer: bool) -> None:
             raise ValueError(_problem(rng, is_list, integer))
 
 
+def _schema_bounds(node: dict, rng: Range) -> None:
+    """Set the range as JSON Schema bounds on every number of a field's schema node."""
+    if node.get("type") in ("number", "integer"):
+        if "minimum" not in node and "exclusiveMinimum" not in node:
+            node["exclusiveMinimum" if rng.lo_open else "minimum"] = rng.lo
+        if "maximum" not in node and "exclusiveMaximum" not in node:
+            node["exclusiveMaximum" if rng.hi_open else "maximum"] = rng.hi
+    for key in ("items", "anyOf", "prefixItems"):
+        sub = node.get(key)
+        for s in sub if isinstance(sub, list) else [sub]:
+            if isinstance(s, dict):
+                _schema_bounds(s, rng)
+
+
 def field_range(model: type[BaseModel], name: str) -> str | None:
     """The range of ``model``'s field ``name`` as text, or None for a non-numeric field."""
     ranges = getattr(model, "_ranges", {})
@@ -227,6 +242,17 @@ class StrictModel(BaseModel):
             name: range_of(info) for name, info in cls.model_fields.items() if _is_numeric(info.annotation)
         }
         cls._integer = frozenset(n for n in cls._ranges if _is_integer(cls.model_fields[n].annotation))
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: Any) -> Any:
+        """The JSON Schema (``exowalk config schema``) carries each numeric field's range."""
+        schema = handler(core_schema)
+        target = handler.resolve_ref_schema(schema)
+        for name, rng in cls._ranges.items():
+            prop = target.get("properties", {}).get(name)
+            if isinstance(prop, dict):
+                _schema_bounds(prop, rng)
+        return schema
 
     @field_validator("*", mode="wrap")
     @classmethod
