@@ -1,8 +1,10 @@
 """Typed, validated parameter sets; the paper's values are the defaults.
 
 ``load_config(path)`` reads a TOML file whose tables override the defaults
-(``[gait.step]``, ``[control.pd]`` ...). Unknown keys are rejected. Any problem raises
-:class:`exowalk.errors.ExowalkError` naming the field, which the CLI prints as one line.
+(``[gait.step]``, ``[control.pd]`` ...). Unknown keys are rejected, and every number must be
+finite and inside its field's range (declared bounds within the default of its unit:
+:mod:`exowalk.config.base`). Any problem raises :class:`exowalk.errors.ExowalkError` naming
+the field (and the range), which the CLI prints as one line.
 """
 
 from __future__ import annotations
