@@ -1,7 +1,7 @@
 # exowalk: two commands do all the set-up.
 #   make demo   creates .venv, installs exowalk, runs `exowalk reproduce --out results/`
 #   make test   creates .venv if missing, installs the test extras, runs pytest
-#   make lint   ruff (pyflakes, pycodestyle errors, isort, bugbear) and mypy (exowalk.config, exowalk.planning)
+#   make lint   ruff (pyflakes, pycodestyle errors, isort, bugbear) and mypy (exowalk.config, .planning, .control)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -33,7 +33,7 @@ test: $(TSTAMP)
 
 lint: $(TSTAMP)
 	$(BIN)/ruff check src tests examples
-	$(BIN)/mypy -p exowalk.config -p exowalk.planning
+	$(BIN)/mypy -p exowalk.config -p exowalk.planning -p exowalk.control
 
 bench: $(STAMP)
 	$(BIN)/exowalk bench
