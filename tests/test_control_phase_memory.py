@@ -50,10 +50,10 @@ def test_phase_closed_form_and_sim_table_agree():
 
 
 def test_sim_loop_and_realtime_loop_feed_the_same_phase(tmp_path):
-    from synthetic import synthetic_trajectory
     from exowalk.hardware.bus import MockBus
     from exowalk.hardware.loop import RealtimeLoop
     from exowalk.sim.loop import simulate
+    from synthetic import synthetic_trajectory
 
     class Recorder:
         name = "recorder"
@@ -81,7 +81,11 @@ def test_sim_loop_and_realtime_loop_feed_the_same_phase(tmp_path):
     tr = synthetic_trajectory(0.8)  # within the supervisor's velocity limits
     bus = MockBus(hw.period, q0=tr.q[0], inertia=0.1, damping=2.0)
     rec = Recorder()
-    RealtimeLoop(hw, bus, rec, tr, tmp_path, duration=0.35, install_signals=False, stops="fade").run()
+    from exowalk.hardware.realtime import VirtualClock
+
+    # on a virtual clock: the cycles do not depend on how loaded the machine is
+    RealtimeLoop(hw, bus, rec, tr, tmp_path, duration=0.35, install_signals=False, stops="fade",
+                 clock=VirtualClock()).run()
     t, ph = np.array(rec.seen[1:]).T  # [0] is the warm-up call outside the clock
     ref = Reference()
     ramp = ph == -1.0  # the start ramp (controller time held at 0) has no gait phase
