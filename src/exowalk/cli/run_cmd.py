@@ -36,6 +36,11 @@ def run(
     estop_key: Annotated[
         bool, typer.Option("--estop-key/--no-estop-key", help="On a terminal: space/e = e-stop, q = stop.")
     ] = True,
+    clock: Annotated[
+        str, typer.Option("--clock", help="wall (the real-time loop) or virtual (sim/mock backends only: the same "
+                          "loop, session and supervisor on simulated time, as fast as the machine goes; a rehearsal "
+                          "of a session, not a timing test)")
+    ] = "wall",
 ) -> None:
     """Run plan -> controller -> safety supervisor -> bus at the fixed period; log every cycle.
 
@@ -64,6 +69,12 @@ def run(
             f"{cfg.hardware.period:g} s must equal 1/control.rate_hz = {1.0 / cfg.control.rate_hz:g} s "
             "(the controller is tuned for its rate)",
         )
+    if clock not in ("wall", "virtual"):
+        raise ExowalkError("--clock", f"must be wall or virtual, got {clock!r}")
+    if clock == "virtual" and backend not in ("sim", "mock"):
+        raise ExowalkError("--clock", f"virtual needs the sim or mock backend (the {backend} bus runs on wall time)")
+    if clock == "virtual" and duration is None:
+        raise ExowalkError("--duration", "is needed with --clock virtual")
     if realtime is not None:
         cfg.hardware.realtime = realtime
     folder = out_dir(out)
@@ -71,8 +82,13 @@ def run(
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
     try:
+        vclock = None
+        if clock == "virtual":
+            from exowalk.hardware.realtime import VirtualClock
+
+            vclock = VirtualClock()
         loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
-                            stops=stops)
+                            stops=stops, clock=vclock)
         res = loop.run()
     finally:
         bus.close()
