@@ -52,8 +52,9 @@ def _bars(whole: pd.DataFrame, last: pd.DataFrame, png: Path) -> None:
         ax.set_ylabel("RMSE [deg] (log scale)")
         ax.set_title(title)
         ax.grid(True, axis="y", which="both", alpha=0.3)
-    axes[1].legend(fontsize=8)
-    fig.tight_layout()
+    handles, labels = axes[1].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(png, dpi=110)
     plt.close(fig)
 
