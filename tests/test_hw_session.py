@@ -161,7 +161,13 @@ def _closed_loop(tmp_path, cfg, q0, stop_at=None, duration=None):
 
 
 def _draw(seed_note: str) -> np.random.Generator:
-    seed = int(np.random.SeedSequence().entropy % 2**32)
+    """A random generator seeded from the note (the same draw on every run: CI is reproducible;
+    set EXOWALK_TEST_ENTROPY=1 to draw afresh and explore)."""
+    import os
+    import zlib
+
+    seed = (int(np.random.SeedSequence().entropy % 2**32) if os.environ.get("EXOWALK_TEST_ENTROPY")
+            else zlib.crc32(seed_note.encode()))
     print(f"{seed_note}: seed {seed}")
     return np.random.default_rng(seed)
 
@@ -196,10 +202,28 @@ def test_a_stop_at_any_moment_ends_standing(tmp_path, window):
 
 
 START_MARGIN = np.radians(2.0)  # PD lets a leg sag ~1 deg under gravity before its torque builds up
-# PD alone (no gravity feed-forward) cannot hold a hip or knee bent far against gravity on the
-# suspended plant: from a knee at 100 deg the leg drops and trips tracking_error (20 deg) within
-# 0.25 s. The poses drawn here are those PD can hold: hips and knees up to 60 deg.
-PD_HOLDS = np.radians([60.0, 60.0, 60.0, 60.0, 99.0, 99.0])
+START_SEEDS = (20261215, 7)  # seeded: CI sees the same poses on every run
+
+
+def _holdable_pose(cfg, seed: int) -> np.ndarray:
+    """A random pose inside the limits that the start's controller (PD) can hold: its static sag
+    under gravity, |G_i(q)| / K_cp,i (the model's G, Pinocchio), at most half the tracking limit.
+    PD alone has no gravity feed-forward; from a hip bent 90 deg the leg's weight (~60 N m) is
+    the drive's whole limit, and a knee at 60 deg sags 17 of the 20 deg PD may lose: such poses
+    trip tracking_error whatever the start does, so they are not what this test is about."""
+    from exowalk.model import describe, pinocchio_model
+    from exowalk.model.urdf import gravity
+
+    s = cfg.hardware.safety
+    pm = pinocchio_model(describe(cfg))
+    kp = np.array(cfg.control.pd.K_cp)
+    lo, hi = np.array(s.q_min) + START_MARGIN, np.array(s.q_max) - START_MARGIN
+    rng = np.random.default_rng(seed)
+    for _ in range(10000):
+        q0 = rng.uniform(lo, hi)
+        if np.all(np.abs(gravity(pm, q0)) / kp <= 0.5 * np.asarray(s.tracking_error_limit)):
+            return q0
+    raise AssertionError("no holdable pose drawn")
 
 
 @pytest.mark.slow
@@ -207,8 +231,7 @@ PD_HOLDS = np.radians([60.0, 60.0, 60.0, 60.0, 99.0, 99.0])
 def test_a_start_from_any_pose_inside_the_limits_reaches_the_first_pose(tmp_path, n):
     cfg = _session_cfg()
     s = cfg.hardware.safety
-    lo, hi = np.array(s.q_min) + START_MARGIN, np.minimum(np.array(s.q_max) - START_MARGIN, PD_HOLDS)
-    q0 = _draw("start pose").uniform(lo, hi)
+    q0 = _holdable_pose(cfg, START_SEEDS[n])
     print("start pose [deg]:", np.degrees(q0).round(1))
     traj = _planned_trajectory()
     ramp = Session(cfg.hardware, traj)
