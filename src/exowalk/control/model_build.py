@@ -96,6 +96,9 @@ def _model_design(cfg, trajectory) -> DesignBundle:
 
     arc = cfg.control.arc
     rules = arc.model
+    if cfg.control.output_scale != 1.0:  # before any work: a one-line refusal
+        raise ExowalkError("control.output_scale", "the model design works in joint torques [N m]: use 1, or "
+                           "control.arc.design = \"paper\" for the units experiment")
     dt = 1.0 / cfg.control.rate_hz
     nm = nominal_model(cfg)
     t, q, dq, ddq = _plan_samples(trajectory, dt)
@@ -108,9 +111,6 @@ def _model_design(cfg, trajectory) -> DesignBundle:
     tau_id = nm.inverse_dynamics(q, dq, ddq)
     k0 = int(round(trajectory.periodic_start / dt))
     lim = nm.torque_limit if arc.torque_limit is None else np.asarray(arc.torque_limit, float)
-    if cfg.control.output_scale != 1.0:
-        raise ExowalkError("control.output_scale", "the model design works in joint torques [N m]: use 1, or "
-                           "control.arc.design = \"paper\" for the units experiment")
     design = derive(rules, m_min=M.min(axis=0), m_max=M.max(axis=0), torque_limit=lim, viscous=nm.viscous,
                     q_resolution=nm.q_resolution, dt=dt, period=trajectory.period, tau_cycle=tau_id[k0:],
                     alpha=np.asarray(arc.alpha, float))
