@@ -52,11 +52,21 @@ def _with(cfg, plant_update: dict, nominal: dict):
     return config_from_dict(data)
 
 
-def _rows(log, **keys) -> list[dict]:
-    _, cyc = cycle_rmse(log)
-    m = log.metrics()["joints"]
-    return [dict(keys, joint=j, rmse_deg=m[j]["rmse_deg"], rmse_last_deg=float(cyc[-1, i]) if len(cyc) else np.nan)
-            for i, j in enumerate(JOINTS)]
+def _runs(cfg, traj, names, duration, d_seed, **keys) -> list[dict]:
+    """Simulate each controller of ``names``; one row per joint: RMSE over the run and over its
+    last gait cycle (``SimLog.metrics``' per-cycle RMSE); ``d_seed`` seeds D_d, ``keys`` label the rows."""
+    from exowalk.control.registry import make_controller
+    from exowalk.sim.loop import simulate
+
+    rows = []
+    for name in names:
+        log = simulate(cfg, make_controller(name, cfg, traj), traj, duration=duration, seed=d_seed)
+        m = log.metrics()["joints"]
+        for j in JOINTS:
+            last = m[j]["per_cycle"]["rmse_deg"]
+            rows.append(dict(keys, controller=name, joint=j, rmse_deg=m[j]["rmse_deg"],
+                             rmse_last_deg=last[-1] if last else np.nan))
+    return rows
 
 
 def speed_change_rows(cfg, traj, name: str, seed, *, gait_locked: bool, memory: str, k: float = 1.25,
@@ -121,9 +131,7 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
 
     seed_rows = []
     for s in seeds:
-        for name in ("pd", "pd-matched", "arc"):
-            log = simulate(cfg, make_controller(name, cfg, traj), traj, duration=duration, seed=s)
-            seed_rows += _rows(log, seed=s, controller=name)
+        seed_rows += _runs(cfg, traj, ("pd", "pd-matched", "arc"), duration, s, seed=s)
         echo(f"seed {s}: done")
     pd.DataFrame(seed_rows, columns=["seed", "controller", "joint", "rmse_deg", "rmse_last_deg"]).to_csv(
         folder / "seeds.csv", index=False)
@@ -145,10 +153,7 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
     err_rows = []
     for case, plant_update, nominal in MODEL_ERRORS:
         c = _with(cfg, plant_update, nominal)
-        tr = plan_gait(c).trajectory
-        for name in ("pd", "pd-ff", "arc"):
-            log = simulate(c, make_controller(name, c, tr), tr, duration=duration, seed=seed)
-            err_rows += _rows(log, case=case, controller=name)
+        err_rows += _runs(c, plan_gait(c).trajectory, ("pd", "pd-ff", "arc"), duration, seed, case=case)
         echo(f"model error: {case}: done")
     pd.DataFrame(err_rows, columns=["case", "controller", "joint", "rmse_deg", "rmse_last_deg"]).to_csv(
         folder / "model_error.csv", index=False)
