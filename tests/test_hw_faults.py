@@ -64,6 +64,15 @@ def _outcome(events):
     return out[0]
 
 
+def _undisturbed(events) -> bool:
+    """The drill started once, nothing tripped before it, and every outcome is on time."""
+    start = [e for e in events if e.get("event") == "fault_drill"]
+    if len(start) != 1:
+        return False
+    early = [e for e in events if "reason" in e and e.get("t", 0.0) < start[0].get("t", 0.0)]
+    return not early and all(e.get("ok", True) for e in events)
+
+
 def _cases():
     cases = [("drop_frames", 1)]
     for kind in KINDS:
@@ -82,12 +91,13 @@ def test_each_drill_gives_its_documented_outcome(tmp_path, backend, kind, count)
     joint = "lkp"
     drill = [{"kind": kind, "joint": joint, "at_s": AT, "count": n}]
     expect, within = expected(kind, n, _cfg(backend, drill).hardware, m)
-    for attempt in range(3 if backend == "canopen" else 1):
+    for attempt in range(4 if backend == "canopen" else 1):
         # the virtual CAN bus is served by threads: on a loaded machine a frame beside the drill
         # can come late too (a late frame inside a drop streak refreshes the sample), or the
-        # drives' thread is starved before the drill (an early stale_feedback). Then again.
+        # drives' thread is starved before the drill (an early stale_feedback or drive_lost: a
+        # trip before the drill, so no drill at all). Then again.
         cfg, res, events = _run(tmp_path / str(attempt), backend, drill)
-        if all(e.get("ok", True) for e in events) and not (expect == "none" and res.trip != "none"):
+        if _undisturbed(events) and not (expect == "none" and res.trip != "none"):
             break
     start = [e for e in events if e.get("event") == "fault_drill"]
     assert len(start) == 1 and start[0]["expected"] == expect, events
