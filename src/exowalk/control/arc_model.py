@@ -61,25 +61,29 @@ from exowalk.control.saturation import sat
 from exowalk.errors import ExowalkError
 
 # -- the parameter layout (rows of ARCModelParams.rows, entries of .flags / .scalars) ----------
-ROWS = ("Lambda", "K", "alpha", "Gamma", "K_d", "phi_lo", "phi_hi", "tau_max", "Phi", "rho", "transfer")
-R_LAMBDA, R_K, R_ALPHA, R_GAMMA, R_KD, R_PHI_LO, R_PHI_HI, R_TMAX, R_PHI, R_RHO, R_TRANSFER = range(len(ROWS))
-FLAGS = ("law", "observer", "rbf", "memory", "bins", "half", "ddq_mode", "rbf_input")
-F_LAW, F_OBS, F_RBF, F_MEM, F_BINS, F_HALF, F_DDQ, F_RBFIN = range(len(FLAGS))
+ROWS = ("Lambda", "K", "alpha", "Gamma", "K_d", "phi_lo", "phi_hi", "tau_max", "Phi", "rho", "transfer", "settle")
+R_LAMBDA, R_K, R_ALPHA, R_GAMMA, R_KD, R_PHI_LO, R_PHI_HI, R_TMAX, R_PHI, R_RHO, R_TRANSFER, R_SETTLE = range(len(ROWS))
+FLAGS = ("law", "observer", "rbf", "memory", "bins", "half", "ddq_mode", "rbf_input", "speed")
+F_LAW, F_OBS, F_RBF, F_MEM, F_BINS, F_HALF, F_DDQ, F_RBFIN, F_SPEED = range(len(FLAGS))
 RBF_REFERENCE, RBF_MEASURED = 0, 1
-SCALARS = ("dt", "t_learn", "period", "ddq_gain")
-S_DT, S_TLEARN, S_PERIOD, S_DDQ_GAIN = range(len(SCALARS))
+SCALARS = ("dt", "t_learn", "period", "ddq_gain", "speed_den_min", "velocity_noise")
+S_DT, S_TLEARN, S_PERIOD, S_DDQ_GAIN, S_DEN_MIN, S_VNOISE = range(len(SCALARS))
+SP_DQ, SP_DDQ, SP_VISC, SP_INERT = range(4)  # tables of ARCModelParams.speed (the plan at each bin)
+SPEED_HOLD = 0.1  # sigma is held where the plan's joint speed |dq0(p)| is under this share of its RMS
+SPEED_SNAP = 1e-9  # a speed ratio within this of 1 is 1
+BIN_SNAP = 1e-6  # a position within this many bins of a whole bin is that bin (as control/memory.py)
 LAW_NONE, LAW_FULL, LAW_PARTIAL = 0, 1, 2
 MEM_TIME, MEM_PHASE = 0, 1
 # -- the state layout ------------------------------------------------------------------------
-ST_ROWS = ("R_hat", "dq_prev", "ddq", "last_write")
-ST_RHAT, ST_DQPREV, ST_DDQ, ST_LASTW = range(len(ST_ROWS))
-MISC = ("started", "t_start", "last_pos", "cycle", "last_x", "weight")
-M_STARTED, M_TSTART, M_LASTPOS, M_CYCLE, M_LASTX, M_WEIGHT = range(len(MISC))
+ST_ROWS = ("R_hat", "dq_prev", "ddq", "last_write", "hold_until")
+ST_RHAT, ST_DQPREV, ST_DDQ, ST_LASTW, ST_HOLD = range(len(ST_ROWS))
+MISC = ("started", "t_start", "last_pos", "cycle", "last_x", "weight", "sigma")
+M_STARTED, M_TSTART, M_LASTPOS, M_CYCLE, M_LASTX, M_WEIGHT, M_SIGMA = range(len(MISC))
 FADE_S = 0.5  # the learned torque fades in / out over this time where the gait phase starts / ends
-TMP = ("e", "de", "z", "v", "a", "s", "md", "mdot", "h", "nn", "phi", "raw", "upd")
-T_E, T_DE, T_Z, T_V, T_A, T_S, T_MD, T_MDOT, T_H, T_NN, T_PHI, T_RAW, T_UPD = range(len(TMP))
+TMP = ("e", "de", "z", "v", "a", "s", "md", "mdot", "h", "nn", "phi", "raw", "upd", "d0", "a0", "vt", "it")
+T_E, T_DE, T_Z, T_V, T_A, T_S, T_MD, T_MDOT, T_H, T_NN, T_PHI, T_RAW, T_UPD, T_D0, T_A0, T_VT, T_IT = range(len(TMP))
 SIGNALS = ("phi", "tau2", "qhat2", "beta_norm", "z", "vf", "zkz", "dphi", "nn", "tau_saturated")
-G_PHI, G_TAU2, G_QHAT2, G_BNORM, G_Z, G_VF, G_ZKZ, G_DPHI, G_NN, G_SAT, G_FAULT = range(len(SIGNALS) + 1)
+G_PHI, G_TAU2, G_QHAT2, G_BNORM, G_Z, G_VF, G_ZKZ, G_DPHI, G_NN, G_SAT, G_FAULT, G_SIGMA = range(len(SIGNALS) + 2)
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,25 +100,34 @@ class ARCModelParams:
     beta0: np.ndarray  # (n, l): initial weights (the leak's target)
     md_desc: np.ndarray  # (n, 3) int64
     md_coef: np.ndarray  # (n, 125)
+    speed: np.ndarray  # (4, bins, n): the plan's dq0, ddq0, viscous b dq0 and inertial torque at each bin
 
 
 def pack_params(*, Lambda, K, alpha, Gamma, K_d, phi_bound, torque_limit, Phi, rho, transfer, law: int,
                 observer: bool, rbf: bool, memory: int, bins: int, ddq_mode: int, rbf_input: int, dt: float,
                 t_learn: float, period: float, ddq_cutoff_hz: float, lead_bins, taps, centres, offset, scale, inv_2var,
-                beta0, md_desc, md_coef) -> ARCModelParams:
+                beta0, md_desc, md_coef, speed_tab=None, settle=None, velocity_noise: float = 0.0) -> ARCModelParams:
     """Build the parameter arrays in the layout above (the one place that knows it)."""
     n = len(Lambda)
     rows = np.zeros((len(ROWS), n))
     for r, v in ((R_LAMBDA, Lambda), (R_K, K), (R_ALPHA, alpha), (R_GAMMA, Gamma), (R_KD, K_d),
                  (R_PHI_LO, -np.asarray(phi_bound)), (R_PHI_HI, phi_bound), (R_TMAX, torque_limit),
-                 (R_PHI, Phi), (R_RHO, rho), (R_TRANSFER, transfer)):
+                 (R_PHI, Phi), (R_RHO, rho), (R_TRANSFER, transfer), (R_SETTLE, 0.0 if settle is None else settle)):
         rows[r] = v
     half = (taps.shape[1] - 1) // 2  # taps come as (n, 2 half + 1), one row per joint
     flags = np.zeros(len(FLAGS), dtype=np.int64)
     flags[F_LAW], flags[F_OBS], flags[F_RBF], flags[F_MEM] = law, int(observer), int(rbf), memory
     flags[F_BINS], flags[F_HALF], flags[F_DDQ], flags[F_RBFIN] = bins, half, ddq_mode, rbf_input
+    if speed_tab is None:
+        speed_tab, den_min = np.zeros((4, bins, n)), 0.0
+    else:
+        speed_tab = np.asarray(speed_tab, dtype=np.float64)
+        if speed_tab.shape != (4, bins, n) or not np.isfinite(speed_tab).all():
+            raise ExowalkError("control.arc.model", f"the speed tables must be finite, (4, {bins}, {n})")
+        flags[F_SPEED] = 1
+        den_min = SPEED_HOLD ** 2 * float(np.mean(np.sum(speed_tab[SP_DQ] ** 2, axis=1)))
     tau_f = 1.0 / (2.0 * math.pi * ddq_cutoff_hz)
-    scalars = np.array([dt, t_learn, period, dt / (tau_f + dt)])
+    scalars = np.array([dt, t_learn, period, dt / (tau_f + dt), den_min, float(velocity_noise)])
     norm = np.zeros((3, 3 * n))
     norm[0], norm[1], norm[2, 0] = offset, scale, inv_2var
     return ARCModelParams(rows=rows, flags=flags, scalars=scalars, lead=np.asarray(lead_bins, dtype=np.int64),
@@ -122,7 +135,8 @@ def pack_params(*, Lambda, K, alpha, Gamma, K_d, phi_bound, torque_limit, Phi, r
                           centres=np.ascontiguousarray(centres, dtype=np.float64), norm=norm,
                           beta0=np.ascontiguousarray(beta0, dtype=np.float64),
                           md_desc=np.ascontiguousarray(md_desc, dtype=np.int64),
-                          md_coef=np.ascontiguousarray(md_coef, dtype=np.float64))
+                          md_coef=np.ascontiguousarray(md_coef, dtype=np.float64),
+                          speed=np.ascontiguousarray(speed_tab))
 
 
 class ARCModelState:
@@ -141,7 +155,7 @@ class ARCModelState:
         self.wx = np.zeros(3 * n + p.centres.shape[1])
         self.mds = np.zeros((7, 5))
         self.tau = np.zeros(n)
-        self.sig = np.zeros((len(SIGNALS) + 1, n))
+        self.sig = np.zeros((len(SIGNALS) + 2, n))
         self.p = p
         self.reset()
 
@@ -150,14 +164,17 @@ class ARCModelState:
         self.hist[:] = 0.0
         self.st[:] = 0.0
         self.st[ST_LASTW] = -1.0
+        self.st[ST_HOLD] = -np.inf
         self.misc[:] = 0.0
         self.misc[M_LASTPOS] = -1.0
+        self.misc[M_SIGMA] = 1.0
         self.beta[:] = self.p.beta0
         self.tmp[:] = 0.0
         self.wx[:] = 0.0
         self.tau[:] = 0.0
         self.sig[:] = 0.0
         self.sig[G_BNORM] = np.sqrt((self.beta ** 2).sum(axis=1))
+        self.sig[G_SIGMA] = 1.0
 
 
 @njit(cache=True)
@@ -179,8 +196,38 @@ def _position(t: float, phase: float, flags: np.ndarray, scalars: np.ndarray, mi
 
 
 @njit(cache=True)
+def _speed_ratio(phase: float, dqd: np.ndarray, speed: np.ndarray, den_min: float, held: float,
+                 d0: np.ndarray, a0: np.ndarray, vt: np.ndarray, it: np.ndarray) -> float:
+    """sigma = dq_d . dq0(p) / |dq0(p)|^2, the reference's speed over the plan's at its phase p
+    (exact for a retimed plan); the plan's dq0, ddq0, b dq0 and inertial torque at p into
+    d0, a0, vt, it (linear between bins). Held at ``held`` where |dq0(p)|^2 < den_min."""
+    bins = speed.shape[1]
+    x = phase * bins
+    r = math.floor(x + 0.5)
+    if abs(x - r) < BIN_SNAP:
+        x = r
+    b0 = int(math.floor(x))
+    w = x - b0
+    b0 = b0 % bins
+    b1 = (b0 + 1) % bins
+    num = 0.0
+    den = 0.0
+    for i in range(dqd.shape[0]):
+        d0[i] = (1.0 - w) * speed[SP_DQ, b0, i] + w * speed[SP_DQ, b1, i]
+        a0[i] = (1.0 - w) * speed[SP_DDQ, b0, i] + w * speed[SP_DDQ, b1, i]
+        vt[i] = (1.0 - w) * speed[SP_VISC, b0, i] + w * speed[SP_VISC, b1, i]
+        it[i] = (1.0 - w) * speed[SP_INERT, b0, i] + w * speed[SP_INERT, b1, i]
+        num += dqd[i] * d0[i]
+        den += d0[i] * d0[i]
+    sigma = num / den if den >= den_min and den > 0.0 else held
+    if abs(sigma - 1.0) < SPEED_SNAP:
+        sigma = 1.0
+    return sigma
+
+
+@njit(cache=True)
 def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
-                     rows, flags, scalars, lead, taps, centres, norm, beta0, md_desc, md_coef,
+                     rows, flags, scalars, lead, taps, centres, norm, beta0, md_desc, md_coef, speed,
                      mem, hist, st, misc, beta, tmp, wx, mds, tau, sig) -> None:
     """One tick of the model-design ARC (see the module docstring); writes ``tau`` and ``sig``."""
     n = tau.shape[0]
@@ -194,7 +241,8 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
     dt = scalars[S_DT]
     e, de, z, v, a, s_vec = tmp[T_E], tmp[T_DE], tmp[T_Z], tmp[T_V], tmp[T_A], tmp[T_S]
     md, mdot, h, nn, phi, raw, upd = tmp[T_MD], tmp[T_MDOT], tmp[T_H], tmp[T_NN], tmp[T_PHI], tmp[T_RAW], tmp[T_UPD]
-    R_hat, dq_prev, ddq_f, last_w = st[ST_RHAT], st[ST_DQPREV], st[ST_DDQ], st[ST_LASTW]
+    d0, a0, vt, it = tmp[T_D0], tmp[T_A0], tmp[T_VT], tmp[T_IT]
+    R_hat, dq_prev, ddq_f, last_w, hold = st[ST_RHAT], st[ST_DQPREV], st[ST_DDQ], st[ST_LASTW], st[ST_HOLD]
     n_mem, n_hist = mem.shape[0], hist.shape[0]
 
     fault = (not (abs(t) < 1e12) or bad_vector(q) or bad_vector(dq) or bad_vector(qd) or bad_vector(dqd)
@@ -205,6 +253,8 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
     if not fault and law != LAW_NONE and phase >= 0.0:  # the memory acts on the periodic gait only
         pos = _position(t, phase, flags, scalars, misc)
     w_learn = misc[M_WEIGHT]
+    sigma = 1.0
+    t_run = 0.0
 
     if not fault:
         if misc[M_STARTED] == 0.0:  # first tick: start the filters and the observer
@@ -219,6 +269,9 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
                        e, de, z, v, a)                                      # (18)-(21)
         for i in range(n):
             s_vec[i] = s_fn(t_run)
+        # the speed rule: sigma, the reference's speed over the plan's at the same phase
+        if flags[F_SPEED] != 0 and phase >= 0.0 and phase < 1.0:
+            sigma = _speed_ratio(phase, dqd, speed, scalars[S_DEN_MIN], misc[M_SIGMA], d0, a0, vt, it)
         md_eval(q, dq, md_desc, md_coef, md, mdot, mds)
         for i in range(n):
             h[i] = md[i] * v[i] + 0.5 * mdot[i] * z[i]                      # (25)
@@ -228,15 +281,19 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
             x = wx[:3 * n]
             off, scl = norm[0], norm[1]
             meas = flags[F_RBFIN] == RBF_MEASURED
+            plan = sigma != 1.0 and not meas  # off the plan's speed: the plan's state at this phase
             for i in range(n):
                 x[i] = (qd[i] - off[i]) * scl[i]
-                x[n + i] = ((dq[i] if meas else dqd[i]) - off[n + i]) * scl[n + i]
-                x[2 * n + i] = ((a[i] if meas else ddqd[i]) - off[2 * n + i]) * scl[2 * n + i]
+                x[n + i] = ((dq[i] if meas else (d0[i] if plan else dqd[i])) - off[n + i]) * scl[n + i]
+                x[2 * n + i] = ((a[i] if meas else (a0[i] if plan else ddqd[i])) - off[2 * n + i]) * scl[2 * n + i]
             rbf_features(x, centres, norm[2, 0], w)
             rbf_output(beta, w, nn)
         else:
             for i in range(n):
                 nn[i] = 0.0
+        if sigma != 1.0:  # H at the reference's speed: H(plan) - [(sigma - 1) b dq0 + (sigma^2 - 1) A]
+            for i in range(n):
+                nn[i] -= (sigma - 1.0) * vt[i] + (sigma * sigma - 1.0) * it[i]
         # the learned torque: the memory one cycle back through the Q filter
         for i in range(n):
             phi[i] = 0.0
@@ -272,6 +329,15 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
 
     # commit: torque
     misc[M_WEIGHT] = w_learn
+    if pos >= 0 and sigma != misc[M_SIGMA]:  # a step in the speed: hold the learning for the loop's settling
+        dmax = 0.0
+        for i in range(n):
+            dmax = max(dmax, abs(d0[i]))
+        if abs(sigma - misc[M_SIGMA]) * dmax > scalars[S_VNOISE]:
+            for i in range(n):
+                hold[i] = t_run + rows[R_SETTLE, i]
+    misc[M_SIGMA] = sigma
+    sig[G_SIGMA, 0] = sigma
     clip_torque(raw, tau_max, tau, sig[G_SAT])                                 # (56)
     for i in range(n):
         sig[G_FAULT, i] = 0.0
@@ -298,7 +364,9 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
                 hist[hr, 1, i] = c_tr[i] * sig[G_QHAT2, i] / s_vec[i] if s_vec[i] > 1e-9 else 0.0
         misc[M_LASTPOS] = pos
         for i in range(n):
-            upd[i] = Gamma[i] * alpha[i] * s_vec[i] * z[i]
+            held = t_run < hold[i]  # the loop's response to a step in the speed is not learned
+            upd[i] = 0.0 if held else Gamma[i] * alpha[i] * s_vec[i] * z[i]
+            c_i = 0.0 if held else 1.0
             pw = pos - lead[i]
             if pw < 0:
                 continue
@@ -308,9 +376,9 @@ def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
                 hr = p % n_hist
                 base = hist[hr, 0, i]
                 if law == LAW_FULL:
-                    val = sat(base + upd[i] + hist[hr, 1, i], phi_lo[i], phi_hi[i])    # (49)
+                    val = sat(base + upd[i] + c_i * hist[hr, 1, i], phi_lo[i], phi_hi[i])    # (49)
                 else:
-                    val = sat(base, phi_lo[i], phi_hi[i]) + upd[i] + hist[hr, 1, i]    # (35)
+                    val = sat(base, phi_lo[i], phi_hi[i]) + upd[i] + c_i * hist[hr, 1, i]    # (35)
                 mem[p % n_mem, i] = val
             if pw > lw:
                 last_w[i] = pw
@@ -351,6 +419,7 @@ class ARCModelController:
         st = self.state
         self._signals = {k: st.sig[i] for i, k in enumerate(SIGNALS)}
         self._signals["input_fault"] = st.sig[G_FAULT, :1]
+        self._signals["speed_ratio"] = st.sig[G_SIGMA, :1]
 
     def reset(self) -> None:
         self.state.reset()
@@ -361,7 +430,7 @@ class ARCModelController:
         p, s = self.params, self.state
         arc_model_kernel(float(t), x.q, x.dq, x.qd, x.dqd, x.ddqd, float(getattr(ref, "phase", -1.0)),
                          p.rows, p.flags, p.scalars, p.lead, p.taps, p.centres, p.norm, p.beta0, p.md_desc,
-                         p.md_coef, s.mem, s.hist, s.st, s.misc, s.beta, s.tmp, s.wx, s.mds, s.tau, s.sig)
+                         p.md_coef, p.speed, s.mem, s.hist, s.st, s.misc, s.beta, s.tmp, s.wx, s.mds, s.tau, s.sig)
         return s.tau
 
     def signals(self) -> dict[str, np.ndarray]:

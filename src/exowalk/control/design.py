@@ -81,6 +81,7 @@ class ModelDesign:
     noise_torque: np.ndarray  # damping torque of the velocity noise [N m]
     velocity_noise: float  # [rad/s]
     torque_limit: np.ndarray
+    settle_s: np.ndarray  # 4 / (slowest decay rate) of the loop with the observer at J = M_max [s]
 
     def table(self) -> dict[str, list[float]]:
         """Every per-joint field as a list, scalars repeated (for printing / TOML)."""
@@ -193,13 +194,22 @@ def derive(rules, *, m_min: np.ndarray, m_max: np.ndarray, torque_limit: np.ndar
     K_d = w_o * m_min if rules.K_d is None else np.asarray(rules.K_d, float)
     w_o = K_d / m_min
     routh = (K + b) / (m_max * w_o)
+    settle = np.array([settling_time(m_max[i], K[i], Lam[i], b[i], w_o[i]) for i in range(n)])
     return ModelDesign(
         m_min=m_min, m_max=m_max, omega_n=np.sqrt(K * Lam / m_max), omega_torque=w_torque,
         omega_noise=w_noise, zeta=zeta, K=K, Lambda=Lam, kappa=K * alpha, alpha=alpha, gamma=gamma,
         Gamma=Gamma, phi_bound=phi_bound, q_cutoff_hz=cut, lead_s=lead, learn_margin=margin, omega_o=w_o,
         K_d=K_d, routh_margin=routh, torque_at_budget=K * Lam * e_b, noise_torque=K * sigma_v,
-        velocity_noise=sigma_v, torque_limit=lim,
+        velocity_noise=sigma_v, torque_limit=lim, settle_s=settle,
     )
+
+
+def settling_time(J: float, K: float, Lam: float, b: float, w_o: float) -> float:
+    """The 2 % settling time 4 / min(-Re s) of the loop with the observer, the roots of rule 3's
+    cubic ``J s^3 + (K + b) s^2 + K Lambda s + w_o K Lambda`` (inf where one is not stable)."""
+    r = np.roots([J, K + b, K * Lam, w_o * K * Lam])
+    slow = float(np.min(-r.real))
+    return 4.0 / slow if slow > 0.0 else math.inf
 
 
 def gaussian_taps(cutoff_hz: np.ndarray, step_s: float, half_max: int | None = None) -> np.ndarray:

@@ -62,6 +62,29 @@ class DesignBundle:
     rbf_fit_rms: np.ndarray  # (n,) RMS of H - beta0^T w on the fit samples [N m]
     rbf_width: float  # chosen Gaussian width [mean centre spacing]
     total_mass: float
+    speed_tab: np.ndarray  # (4, bins, n): the plan's dq0, ddq0, b dq0 and inertial torque per bin
+
+
+def speed_tables(nm, trajectory, bins: int) -> np.ndarray:
+    """The speed rule's tables (docs/tuning.md, rule 5) at the ``bins`` phases b / bins of the cycle:
+    the plan's dq0 and ddq0, and the parts of the model's inverse dynamics that scale with the speed,
+    V = b dq0 (viscous, x sigma) and A = tau_ID(q0, dq0, ddq0) - tau_ID(q0, 0, 0) - V =
+    M(q0) ddq0 + C(q0, dq0) dq0 (inertial, x sigma^2): walked sigma times faster along the same
+    path, tau_ID = G(q0) + sigma V + sigma^2 A exactly."""
+    from exowalk.reference import Reference
+
+    n = len(trajectory.joints)
+    step = trajectory.period / bins
+    q0, dq0, ddq0 = np.empty((bins, n)), np.empty((bins, n)), np.empty((bins, n))
+    r = Reference()
+    for b in range(bins):
+        trajectory.sample_into(trajectory.periodic_start + b * step, r)
+        q0[b], dq0[b], ddq0[b] = r.q, r.dq, r.ddq
+    zero = np.zeros_like(q0)
+    G = nm.inverse_dynamics(q0, zero, zero)
+    V = nm.viscous * dq0
+    A = nm.inverse_dynamics(q0, dq0, ddq0) - G - V
+    return np.stack([dq0, ddq0, V, A])
 
 
 def _plan_samples(trajectory, dt: float):
@@ -157,15 +180,19 @@ def _model_design(cfg, trajectory) -> DesignBundle:
     w2max = float(np.max(np.sum(W * W, axis=1)))
     Phi = rules.rbf_rate_ratio * design.omega_o * design.K / (design.alpha * max(w2max, 1e-12))
     rho = np.where(Phi > 0, 1.0 / (10.0 * trajectory.period * np.maximum(Phi, 1e-300)), 0.0)
+    bins = max(int(round(trajectory.period / dt)), 2)
     return DesignBundle(design=design, md_desc=nm.md_desc, md_coef=nm.md_coef, dt=dt, t_plan=t, tau_id=tau_id,
                         periodic_start=float(trajectory.periodic_start), period=float(trajectory.period),
                         offset=offset, scale=scale, centres=centres, inv_2var=inv_2var, beta0=beta0, Phi=Phi,
-                        rho=rho, rbf_fit_rms=fit_rms, rbf_width=width, total_mass=nm.total_mass)
+                        rho=rho, rbf_fit_rms=fit_rms, rbf_width=width, total_mass=nm.total_mass,
+                        speed_tab=speed_tables(nm, trajectory, bins))
 
 
 def make_model_arc(cfg, trajectory, *, name: str, law: str = "full", observer: bool = True, rbf: bool = True,
-                   memory: str | None = None, bundle: DesignBundle | None = None) -> ARCModelController:
-    """The model-design ARC variant ``name`` (law / observer / RBF / memory as in ``variants``)."""
+                   memory: str | None = None, bundle: DesignBundle | None = None,
+                   speed_rule: bool = True) -> ARCModelController:
+    """The model-design ARC variant ``name`` (law / observer / RBF / memory as in ``variants``);
+    ``speed_rule=False`` leaves out rule 5 (the model's speed scaling; for the ablation)."""
     arc = cfg.control.arc
     b = bundle if bundle is not None else model_design(cfg, trajectory)
     d = b.design
@@ -191,5 +218,7 @@ def make_model_arc(cfg, trajectory, *, name: str, law: str = "full", observer: b
         period=trajectory.period, ddq_cutoff_hz=arc.ddq_cutoff_hz, lead_bins=lead, taps=taps,
         centres=b.centres.T, offset=b.offset, scale=b.scale, inv_2var=b.inv_2var,
         beta0=b.beta0 if rbf else np.zeros_like(b.beta0), md_desc=b.md_desc, md_coef=b.md_coef,
+        speed_tab=b.speed_tab if speed_rule and b.speed_tab.shape[1] == bins else None,
+        settle=d.settle_s if speed_rule else None, velocity_noise=d.velocity_noise,
     )
     return ARCModelController(params, name=name, design=d)
