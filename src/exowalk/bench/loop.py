@@ -48,15 +48,21 @@ def _one(cfg, controller: str, seconds: float, busy: bool) -> dict:
 
 def platform_stalls(seconds: float, cpu: int | None = None, priority: int = 80) -> dict:
     """What the OS (or the VM) alone does to a real-time thread: a single Python thread, pinned and
-    SCHED_FIFO when permitted, alternates 0.5 ms sleeps and 0.5 ms spins and records every gap
+    SCHED_FIFO when permitted (and when no real-time loop holds the CPU's lock), alternates 0.5 ms
+    sleeps and 0.5 ms spins and records every gap
     > 50 us between two clock reads inside a spin (no GIL, no I/O, no other thread)."""
     import time
 
+    from exowalk.hardware.realtime import cpu_lock, cpu_unlock
+
     allowed = sorted(os.sched_getaffinity(0))
     old_aff, old_sched = set(allowed), (os.sched_getscheduler(0), os.sched_getparam(0))
+    cpu = allowed[-1] if cpu is None else cpu
+    lock, holder = cpu_lock(cpu)  # never FIFO beside another real-time loop on its CPU
     try:
-        os.sched_setaffinity(0, {allowed[-1] if cpu is None else cpu})
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        os.sched_setaffinity(0, {cpu})
+        if holder is None:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except OSError:
         pass
     gaps = []
@@ -77,6 +83,7 @@ def platform_stalls(seconds: float, cpu: int | None = None, priority: int = 80) 
             os.sched_setaffinity(0, old_aff)
         except OSError:
             pass
+        cpu_unlock(lock)
     return {"platform_stalls_over_100us": sum(g > 100_000 for g in gaps),
             "platform_stall_us_max": round(max(gaps, default=0) / 1e3, 1)}
 

@@ -107,8 +107,16 @@ def run(
     for w in tm.get("warnings", []):
         print(f"exowalk: warning: {w}", file=sys.stderr)
     for k, v in tm["realtime"].items():
-        if v.startswith("not permitted"):
+        if v.startswith(("not permitted", "not taken")):
             print(f"exowalk: note: {k} {v}", file=sys.stderr)
+    st = tm.get("stalls") or {}
+    if st.get("late_cycles"):
+        s = st["sum_us"]
+        steal = (st.get("steal_ms") or {}).get(f"cpu{st.get('cpu')}", float("nan"))
+        print(f"exowalk: note: {st['late_cycles']} cycles started > {st['threshold_us']:.0f} us late; of their "
+              f"wait the loop ran {s['ran_us'] / 1e3:.1f} ms, waited runnable {s['waited_us'] / 1e3:.1f} ms, "
+              f"slept past the deadline {s['asleep_us'] / 1e3:.1f} ms; steal on cpu {st.get('cpu')} over the run "
+              f"{steal:.0f} ms (timing.json: stalls)", file=sys.stderr)
     if res.safety != "ok":
         raise typer.Exit(3)
 

@@ -44,8 +44,9 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware.bus import JointBus, JointState
 from exowalk.hardware.log import CycleLog
-from exowalk.hardware.realtime import Histogram, MonotonicClock, Quiet, Realtime, VirtualClock  # noqa: F401
+from exowalk.hardware.realtime import Histogram, MonotonicClock, Quiet, Realtime, VirtualClock, os_report  # noqa: F401
 from exowalk.hardware.session import DONE, FADE, GAIT, PHASES, RAMP, STANDING, STOPPING, Session, smoothstep  # noqa: F401
+from exowalk.hardware.stalls import StallAccount
 from exowalk.hardware.supervisor import SafetyState, Supervisor, Trip, check_reference
 from exowalk.joints import JOINTS, N_JOINTS, columns
 from exowalk.reference import JointTrajectory, Reference
@@ -171,10 +172,19 @@ class RealtimeLoop:
         self._keys = _Keys() if self.estop_key and sys.stdin.isatty() else None
         self.quiet = Quiet()
         self.quiet.__enter__()
-        self.rt = Realtime(cfg.realtime, cfg.cpu, cfg.priority)
+        # a virtual clock is no timing run: at FIFO it would hold a CPU (it never sleeps)
+        virtual = self.clock.virtual
+        self.rt = Realtime(cfg.realtime and not virtual, cfg.cpu, cfg.priority,
+                           why_off="virtual clock" if virtual and cfg.realtime else "hardware.realtime = false")
+        self.os_info = os_report()
         self.rt_report = self.rt.apply(processes=[self.log.writer.pid])  # the writer off the loop's CPU
+        self.stalls = StallAccount(self.rt.loop_cpu) if not virtual else None
+        self.stall_summary: dict = {}
 
     def _teardown(self) -> None:
+        if self.stalls is not None:
+            self.stall_summary = self.stalls.summary()
+            self.stalls.close()
         self.rt.undo()
         self.quiet.__exit__()
         try:
@@ -200,15 +210,22 @@ class RealtimeLoop:
         ctrl.reset()
         bus.enable()
         self.sup.armed = True
+        if self.stalls is not None:
+            self.stalls.start()
         self.deadline = self.clock.now_ns() + 2 * self.P
 
     # -- one cycle, step by step --------------------------------------------------------------------
     def _wait(self) -> None:
+        stalls = self.stalls
+        if stalls is not None:
+            stalls.mark()
         self.start_ns = self.clock.wait_until(self.deadline, self.spin)
         self.start_wall = time.time()
         self.c0 = time.perf_counter_ns()
         self.lateness = (self.start_ns - self.deadline) * 1e-9
         self.t = self.grid * self.cfg.period
+        if stalls is not None and self.lateness > stalls.threshold:
+            stalls.cycle_late(self.k, self.t, self.lateness, self.start_ns)
 
     def _read(self) -> None:
         if self.hook is not None:
@@ -338,6 +355,8 @@ class RealtimeLoop:
             self.session.prepare()
         if self.deadline - self.clock.now_ns() > self.spin + 200_000:
             self.quiet.collect_young()
+        if self.stalls is not None:
+            self.stalls.tick(self.k)
         return False
 
     def _timing(self) -> dict:
@@ -357,6 +376,8 @@ class RealtimeLoop:
             "log_rows_dropped": self.log.dropped,
             "gc_young_collections": self.quiet.young_collections,
             "realtime": self.rt_report,
+            "os": self.os_info,
+            "stalls": self.stall_summary,
             "stop_reason": self.stop_reason,
             "stop": ses.stop_report,
             "final_phase": PHASES[ses.phase],

@@ -1,11 +1,23 @@
 """What the real-time loop asks of the OS, its clocks and its timing statistics.
 
-:class:`Realtime` applies, when permitted, and later undoes: the calling thread pinned to one
-CPU (``cpu``, default the last allowed) and every other thread of the process moved off it;
-``SCHED_FIFO`` at ``priority`` for the loop (and ``priority - 10`` for the log writer: a writer
-preempted while it holds the GIL would make the loop wait, a priority inversion);
-``mlockall(MCL_CURRENT | MCL_FUTURE)`` (no page faults on the hot path); a 1 ns timer slack.
-``report`` says, per feature, what was done or why it was not.
+:class:`Realtime` applies, when permitted, and later undoes, in this order:
+``mlockall(MCL_CURRENT | MCL_FUTURE)`` (no page faults on the hot path; done while still
+``SCHED_OTHER``: locking a few hundred MB takes tens of ms of CPU, which at FIFO priority
+would starve the loop's CPU), a 1 ns timer slack, then the *CPU lock*, the calling thread
+pinned to one CPU (``cpu``, default the last allowed) and every other thread of the process
+moved off it, and ``SCHED_FIFO`` at ``priority`` for the loop (``priority - 10`` for a
+``writer`` thread). ``report`` says, per feature, what was done or why it was not.
+
+The CPU lock (:func:`cpu_lock`): one real-time loop per CPU on a machine. Two loops pinned to
+one CPU at one FIFO priority stall each other, since a FIFO thread is never preempted by one
+of its own priority: while one spins or computes the other's deadline passes (measured: a
+second loop, or a ``--clock virtual`` run at FIFO, which never sleeps, gave 20-100 ms stalls
+and ``loop_watchdog`` trips; see docs/hardware.md, "The stalls of issue 10"). The loop takes an
+exclusive ``flock`` on ``/run/lock/exowalk-rt-cpu<N>.lock`` (released by the kernel when the
+process ends, however it ends); a second loop finding it held neither pins nor takes FIFO
+(``not taken: cpu N runs the real-time loop of process P``) and runs as an ordinary process.
+:func:`os_report` states what the kernel does to a FIFO thread: the preemption model and the
+RT bandwidth limit (``sched_rt_runtime_us`` of ``sched_rt_period_us``).
 
 :class:`Quiet` holds the interpreter still during the loop: it collects once, freezes every
 object alive then into the permanent generation (``gc.freeze``) and disables the automatic
@@ -28,10 +40,13 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import fcntl
 import gc
+import gzip
 import math
 import os
 import sys
+import tempfile
 import threading
 import time
 
@@ -40,6 +55,94 @@ import numpy as np
 _PR_SET_TIMERSLACK = 29
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 FEATURES = ("cpu_affinity", "sched_fifo", "mlockall", "timer_slack")
+LOCK_DIRS = ("/run/lock", tempfile.gettempdir())
+
+
+def cpu_lock(cpu: int, dirs=None) -> tuple[int | None, int | None]:
+    """Take the real-time loop's lock of ``cpu``: ``(fd, None)`` when taken (held until
+    :func:`cpu_unlock` or the process's end), ``(None, pid)`` when another process holds it
+    (its pid, 0 if unknown), ``(None, None)`` when no lock file can be made."""
+    for d in LOCK_DIRS if dirs is None else dirs:
+        path = os.path.join(d, f"exowalk-rt-cpu{cpu}.lock")
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                holder = int(os.pread(fd, 32, 0).decode().strip() or 0)
+            except (OSError, ValueError):
+                holder = 0
+            os.close(fd)
+            return None, holder
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        return fd, None
+    return None, None
+
+
+def cpu_unlock(fd: int | None) -> None:
+    if fd is not None:
+        try:
+            os.ftruncate(fd, 0)
+        except OSError:
+            pass
+        os.close(fd)  # closing the last descriptor releases the flock
+
+
+def _read(path: str) -> str:
+    try:
+        with open(path, "rb") as f:
+            return f.read().decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def preempt_model() -> str:
+    """The kernel's preemption model in effect: ``none``, ``voluntary``, ``full``, ``lazy`` or
+    ``rt``, and where that was read (debugfs, the command line, the kernel's config)."""
+    cur = _read("/sys/kernel/debug/sched/preempt").split()
+    for w in cur:
+        if w.startswith("(") and w.endswith(")"):
+            return f"{w[1:-1]} (debugfs)"
+    if "PREEMPT_RT" in os.uname().version:
+        return "rt (uname)"
+    for arg in _read("/proc/cmdline").split():
+        if arg.startswith("preempt="):
+            return f"{arg.split('=', 1)[1]} (command line)"
+    cfg = ""
+    try:
+        with gzip.open("/proc/config.gz", "rt") as f:
+            cfg = f.read()
+    except OSError:
+        cfg = _read(f"/boot/config-{os.uname().release}")
+    for model in ("NONE", "VOLUNTARY", "LAZY"):
+        if f"CONFIG_PREEMPT_{model}=y" in cfg:
+            return f"{model.lower()} (kernel config)"
+    if "CONFIG_PREEMPT=y" in cfg:
+        return "full (kernel config)"
+    return "unknown"
+
+
+def os_report() -> dict[str, str]:
+    """What the kernel does to a SCHED_FIFO thread (module doc); strings for timing.json."""
+    rt = _read("/proc/sys/kernel/sched_rt_runtime_us").strip()
+    per = _read("/proc/sys/kernel/sched_rt_period_us").strip()
+    model = preempt_model()
+    if rt == "-1":
+        thr = "off (sched_rt_runtime_us = -1)"
+    elif rt and per:
+        thr = (f"{rt} of {per} us: the FIFO tasks of a CPU are held once they have used {rt} us of a "
+               f"{per} us period (a loop that sleeps part of each cycle never reaches it)")
+    else:
+        thr = "unknown"
+    out = {"kernel": os.uname().release, "preempt": model, "rt_throttling": thr}
+    if model.startswith(("none", "voluntary")):
+        out["preempt"] += (": a task inside the kernel is not preempted for the loop before its next "
+                           "preemption point (boot with preempt=full, or a PREEMPT_RT kernel)")
+    return out
 
 
 def _libc():
@@ -52,14 +155,16 @@ def _libc():
 class Realtime:
     """Apply (and later undo) what Linux permits; ``report`` says what happened."""
 
-    def __init__(self, enable: bool, cpu: int | None, priority: int):
-        self.enable, self.cpu, self.priority = enable, cpu, priority
+    def __init__(self, enable: bool, cpu: int | None, priority: int, why_off: str = "hardware.realtime = false"):
+        self.enable, self.cpu, self.priority, self.why_off = enable, cpu, priority, why_off
         self.report: dict[str, str] = {}
         self._affinity: set[int] | None = None
         self._sched = None
         self._writer: int | None = None
         self._locked = False
         self._moved: list[int] = []
+        self._lock: int | None = None
+        self.loop_cpu: int | None = None
 
     def apply(self, helpers: list[int] | None = None, writer: int | None = None,
               processes: list[int] = ()) -> dict[str, str]:
@@ -67,10 +172,8 @@ class Realtime:
         all) and the helper ``processes`` (the log writer) off its CPU; ``writer`` (a native
         thread id) runs FIFO ten levels lower."""
         if not self.enable:
-            self.report = {k: "off (hardware.realtime = false)" for k in FEATURES}
+            self.report = {k: f"off ({self.why_off})" for k in FEATURES}
             return self.report
-        self._pin(helpers, list(processes))
-        self._fifo(writer)
         libc = _libc()
         if libc is not None and libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
             self._locked = True
@@ -82,18 +185,32 @@ class Realtime:
             self.report["timer_slack"] = "1 ns"
         else:
             self.report["timer_slack"] = "not permitted"
+        if self._pin(helpers, list(processes)):
+            self._fifo(writer)
         return self.report
 
-    def _pin(self, helpers: list[int] | None, processes: list[int]) -> None:
+    def _pin(self, helpers: list[int] | None, processes: list[int]) -> bool:
+        """Pin to the loop's CPU once its lock is taken; False when FIFO must not be taken."""
         try:
             allowed = sorted(os.sched_getaffinity(0))
-            cpu = allowed[-1] if self.cpu is None else self.cpu
+        except (OSError, AttributeError) as err:
+            self.report["cpu_affinity"] = self.report["sched_fifo"] = f"not permitted: {err}"
+            return False
+        cpu = allowed[-1] if self.cpu is None else self.cpu
+        self._lock, holder = cpu_lock(cpu)
+        if self._lock is None and holder is not None:
+            why = (f"not taken: cpu {cpu} runs the real-time loop of process {holder or '?'} "
+                   "(two loops at one FIFO priority on one CPU stall each other)")
+            self.report["cpu_affinity"] = self.report["sched_fifo"] = why
+            return False
+        try:
             self._affinity = set(allowed)
             os.sched_setaffinity(0, {cpu})
+            self.loop_cpu = cpu
             self.report["cpu_affinity"] = f"cpu {cpu} (of {allowed})"
             others = set(allowed) - {cpu}
             if not others:
-                return
+                return True
             if helpers is None:  # every other thread of the process (log writer, bus threads ...)
                 me = threading.get_native_id()
                 try:
@@ -108,6 +225,7 @@ class Realtime:
                     pass
         except (OSError, AttributeError) as err:
             self.report["cpu_affinity"] = f"not permitted: {err}"
+        return True
 
     def _fifo(self, writer: int | None) -> None:
         try:
@@ -128,25 +246,33 @@ class Realtime:
                 pass
 
     def undo(self) -> None:
-        libc = _libc()
-        if self._writer is not None:
-            try:
-                os.sched_setscheduler(self._writer, os.SCHED_OTHER, os.sched_param(0))
-            except OSError:
-                pass
-        if self._locked and libc is not None:
-            libc.munlockall()
+        """In reverse: the FIFO priorities first (munlockall at FIFO would hold the CPU), the
+        affinities, the page lock, the CPU lock."""
         if self._sched is not None:
             try:
                 os.sched_setscheduler(0, self._sched[0], self._sched[1])
             except OSError:
                 pass
+            self._sched = None
+        if self._writer is not None:
+            try:
+                os.sched_setscheduler(self._writer, os.SCHED_OTHER, os.sched_param(0))
+            except OSError:
+                pass
+            self._writer = None
         if self._affinity is not None:
             for tid in [0] + self._moved:
                 try:
                     os.sched_setaffinity(tid, self._affinity)
                 except OSError:
                     pass  # a thread that has ended
+            self._affinity = None
+        libc = _libc()
+        if self._locked and libc is not None:
+            libc.munlockall()
+            self._locked = False
+        cpu_unlock(self._lock)
+        self._lock = None
 
 
 class Quiet:
