@@ -3,20 +3,30 @@
 Figs. 7-9: desired vs actual angle and the tracking error e = q - q_d per joint pair
 (7: left hip pitch, left knee pitch; 8: right hip pitch, right knee pitch; 9: right hip roll,
 left hip roll), in degrees. Fig. 10: the applied torque, (a) hip pitch, (b) knee pitch,
-(c) hip roll, left and right together. Reads files only (analysis imports no simulator).
+(c) hip roll, left and right together. Reads files only (analysis imports no simulator), or
+the same columns and metrics handed over in memory (``exowalk simulate`` does, so that it
+need not read back the log it has just written).
+
+Every sample is drawn (matplotlib's path simplification keeps 50 000 points per line cheap:
+a min/max-per-pixel-column decimation measured no faster, 0.13 s against 0.14 s a figure, and
+changed 8 % of the pixels). What costs is the figure itself (axes, ticks, text: ~0.1 s a
+draw), so Figs. 7-9, which share one layout, are drawn on one figure whose lines and titles
+are replaced between them: the same pixels as a fresh figure each (tests/test_sim_speed.py).
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from exowalk.analysis.report import Figure, Section, Table
 from exowalk.io.tables import read_log
 from exowalk.joints import JOINT_LONG_NAMES, JOINTS
+
+TRACKING_COLUMNS = ["t"] + [f"{p}_{j}" for p in ("q", "qd", "tau") for j in JOINTS]
 
 FIG_PAIRS = {
     7: ("lhp", "lkp"),
@@ -35,39 +45,68 @@ def _plt():
     return plt
 
 
-def tracking_figure(df: pd.DataFrame, joints: tuple[str, str], path: Path, title: str) -> None:
-    plt = _plt()
-    t = df["t"].to_numpy()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    for col, j in enumerate(joints):
-        q = np.rad2deg(df[f"q_{j}"].to_numpy())
-        qd = np.rad2deg(df[f"qd_{j}"].to_numpy())
-        ax = axes[0, col]
-        ax.plot(t, qd, "r-", lw=1.2, label="desired")
-        ax.plot(t, q, "b-", lw=0.9, label="actual")
-        ax.set_ylabel("angle [deg]")
-        ax.set_title(f"({'ab'[col]}) {JOINT_LONG_NAMES[j]}")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax = axes[1, col]
-        ax.plot(t, q - qd, "k-", lw=0.8)
-        ax.set_ylabel("error [deg]")
-        ax.set_xlabel("t [s]")
-        ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    # fixed margins: tight_layout was 40% of the figure's time
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.9, wspace=0.2, hspace=0.1)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+class _TrackingCanvas:
+    """The figure of Figs. 7-9 (angle and error of two joints), drawn again for each pair."""
+
+    def __init__(self, t: np.ndarray):
+        plt = _plt()
+        self.plt = plt
+        fig, axes = plt.subplots(2, 2, figsize=(11, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+        self.fig, self.axes, self.lines = fig, axes, []
+        for col in range(2):
+            ax = axes[0, col]
+            desired, = ax.plot(t, t, "r-", lw=1.2, label="desired")
+            actual, = ax.plot(t, t, "b-", lw=0.9, label="actual")
+            ax.set_ylabel("angle [deg]")
+            ax.legend(loc="upper right", fontsize=8)
+            ax.grid(alpha=0.3)
+            ax = axes[1, col]
+            error, = ax.plot(t, t, "k-", lw=0.8)
+            ax.set_ylabel("error [deg]")
+            ax.set_xlabel("t [s]")
+            ax.grid(alpha=0.3)
+            self.lines.append((desired, actual, error))
+        self.title = fig.suptitle("")
+        # fixed margins: tight_layout was 40% of the figure's time
+        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.9, wspace=0.2, hspace=0.1)
+
+    def draw(self, df: Mapping, joints: tuple[str, str], path: Path, title: str) -> None:
+        for col, j in enumerate(joints):
+            q = np.rad2deg(np.asarray(df[f"q_{j}"], dtype=np.float64))
+            qd = np.rad2deg(np.asarray(df[f"qd_{j}"], dtype=np.float64))
+            desired, actual, error = self.lines[col]
+            desired.set_ydata(qd)
+            actual.set_ydata(q)
+            error.set_ydata(q - qd)
+            self.axes[0, col].set_title(f"({'ab'[col]}) {JOINT_LONG_NAMES[j]}")
+            for ax in self.axes[:, col]:
+                ax.relim()
+                ax.autoscale_view()
+        self.title.set_text(title)
+        self.fig.savefig(path, dpi=110)
+
+    def close(self) -> None:
+        self.plt.close(self.fig)
 
 
-def torque_figure(df: pd.DataFrame, path: Path, title: str, limits: dict | None = None) -> None:
+def tracking_figure(df: Mapping, joints: tuple[str, str], path: Path, title: str) -> None:
+    """Desired and actual angle and the error of two joints (Figs. 7-9) from the columns of ``df``
+    (a DataFrame or a mapping of column name to array)."""
+    canvas = _TrackingCanvas(np.asarray(df["t"], dtype=np.float64))
+    try:
+        canvas.draw(df, joints, path, title)
+    finally:
+        canvas.close()
+
+
+def torque_figure(df: Mapping, path: Path, title: str, limits: dict | None = None) -> None:
+    """The applied torque, left and right per joint pair (Fig. 10)."""
     plt = _plt()
-    t = df["t"].to_numpy()
+    t = np.asarray(df["t"], dtype=np.float64)
     fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), sharex=True)
     for ax, (label, jl, jr), letter in zip(axes, TORQUE_PAIRS, "abc"):
-        ax.plot(t, df[f"tau_{jl}"], "b-", lw=0.8, label=f"left {label}")
-        ax.plot(t, df[f"tau_{jr}"], "r-", lw=0.8, label=f"right {label}")
+        ax.plot(t, np.asarray(df[f"tau_{jl}"]), "b-", lw=0.8, label=f"left {label}")
+        ax.plot(t, np.asarray(df[f"tau_{jr}"]), "r-", lw=0.8, label=f"right {label}")
         if limits:
             lim = limits.get(jl)
             if lim:
@@ -85,29 +124,37 @@ def torque_figure(df: pd.DataFrame, path: Path, title: str, limits: dict | None 
 
 
 def tracking_sections(out_dir: str | Path, label: str | None = None,
-                      report_dir: str | Path | None = None) -> list[Section]:
+                      report_dir: str | Path | None = None, data: Mapping | None = None,
+                      metrics: dict | None = None) -> list[Section]:
     """Write fig7-fig10 PNGs of the run in ``out_dir`` and return their report sections.
 
     ``out_dir`` holds ``log.csv`` and ``metrics.json`` of ``exowalk simulate``; the PNGs
     (``fig7_<label>.png`` ...) go beside them. Figure paths in the sections are relative to
-    ``report_dir`` (the folder of ``report.html``; default ``out_dir``).
+    ``report_dir`` (the folder of ``report.html``; default ``out_dir``). ``data`` (the log's
+    ``TRACKING_COLUMNS``, name -> array) and ``metrics`` (metrics.json's content), when given,
+    are used instead of reading the files: the same figures.
     """
     import os
 
     out = Path(out_dir)
     rel = Path(report_dir) if report_dir is not None else out
-    df = read_log(out, ["t"] + [f"{p}_{j}" for p in ("q", "qd", "tau") for j in JOINTS])
-    metrics = json.loads((out / "metrics.json").read_text())
+    df = data if data is not None else read_log(out, TRACKING_COLUMNS)
+    if metrics is None:
+        metrics = json.loads((out / "metrics.json").read_text())
     name = label or metrics.get("controller", "run")
     limits = metrics.get("torque_limit_nm")
     figs = []
-    for num, pair in FIG_PAIRS.items():
-        fname = f"fig{num}_{name}.png"
-        a, b = (JOINT_LONG_NAMES[j] for j in pair)
-        tracking_figure(df, pair, out / fname, f"Fig. {num} ({name}): {a} and {b}")
-        figs.append(Figure(os.path.relpath(out / fname, rel),
-                           f"Fig. {num} ({name}): desired (red) and actual (blue) angle and "
-                           f"tracking error of {a} and {b}, in degrees."))
+    canvas = _TrackingCanvas(np.asarray(df["t"], dtype=np.float64))  # one figure for Figs. 7-9
+    try:
+        for num, pair in FIG_PAIRS.items():
+            fname = f"fig{num}_{name}.png"
+            a, b = (JOINT_LONG_NAMES[j] for j in pair)
+            canvas.draw(df, pair, out / fname, f"Fig. {num} ({name}): {a} and {b}")
+            figs.append(Figure(os.path.relpath(out / fname, rel),
+                               f"Fig. {num} ({name}): desired (red) and actual (blue) angle and "
+                               f"tracking error of {a} and {b}, in degrees."))
+    finally:
+        canvas.close()
     fname = f"fig10_{name}.png"
     torque_figure(df, out / fname, f"Fig. 10 ({name}): control input", limits)
     figs.append(Figure(os.path.relpath(out / fname, rel), f"Fig. 10 ({name}): applied torque per joint, left and right "

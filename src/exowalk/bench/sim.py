@@ -8,8 +8,11 @@ same process. Best of ``repeats`` runs each; the first, untimed run loads the nu
 
 ``simulate_cli_50s_s``: wall time of the whole command ``exowalk simulate --controller arc
 --duration 50`` in a fresh interpreter (imports, plan, simulation, ``log.csv``, metrics and
-Figs. 7-10), best of ``repeats`` (1 in ``--quick``); ``simulate_cli_vs_bare_mujoco``: that
-over the bare ``mj_step`` loop over the same 50 s (issue 11's goal: at most 3).
+Figs. 7-10) with the preparation (plan, model design, D_d) read from the disk cache of
+``exowalk.sim.prepare``, best of ``repeats`` (1 in ``--quick``); ``simulate_cli_50s_cold_s``:
+the first run, on an empty cache (it computes and stores them). Both over the bare ``mj_step``
+loop over the same 50 s: ``simulate_cli_vs_bare_mujoco`` (issue 11's goal: at most 3) and
+``simulate_cli_cold_vs_bare_mujoco``. The cache is a temporary folder of the bench's own.
 
 ``sim_ground_realtime_factor``: the same for the ground plant (``plant.condition = "ground"``,
 contact-rich: soles on the floor, crutches, the ground log and metrics), PD over 50 s with
@@ -52,22 +55,27 @@ def _bare_mujoco_s(cfg: ExowalkConfig, traj, duration: float, repeats: int) -> f
 
 
 def simulate_cli(quick: bool = False) -> dict:
-    """``simulate_cli_50s_s`` and its ratio to the bare MuJoCo loop over the same 50 s."""
+    """``simulate_cli_50s_s`` (cached preparation), ``simulate_cli_50s_cold_s`` (empty cache) and
+    their ratios to the bare MuJoCo loop over the same 50 s."""
+    import os
     import subprocess
     import sys
     import tempfile
 
     repeats = 1 if quick else 3
-    best = np.inf
+    walls = []
     with tempfile.TemporaryDirectory(prefix="exowalk-bench-") as tmp:
-        for _ in range(repeats):
+        env = {**os.environ, "EXOWALK_CACHE_DIR": os.path.join(tmp, "cache")}
+        for _ in range(repeats + 1):  # the first on the empty cache
             t0 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "exowalk", "simulate", "--controller", "arc", "--duration", "50",
-                            "--out", tmp], check=True, capture_output=True)
-            best = min(best, time.perf_counter() - t0)
+                            "--out", os.path.join(tmp, "out")], check=True, capture_output=True, env=env)
+            walls.append(time.perf_counter() - t0)
+    cold, best = walls[0], min(walls[1:])
     cfg = ExowalkConfig()
     bare = _bare_mujoco_s(cfg, _trajectory(cfg), 50.0, repeats)
-    return {"simulate_cli_50s_s": best, "simulate_cli_vs_bare_mujoco": best / bare}
+    return {"simulate_cli_50s_s": best, "simulate_cli_vs_bare_mujoco": best / bare,
+            "simulate_cli_50s_cold_s": cold, "simulate_cli_cold_vs_bare_mujoco": cold / bare}
 
 
 def ground(quick: bool = False) -> dict:

@@ -125,6 +125,38 @@ def ground_sweep(cfg, folder, controller: str = "pd", points=GROUND_SWEEP, durat
     return rows
 
 
+def write_outputs(log, folder, log_format: str, metrics: dict, figures: str | None):
+    """The log (``write_log``) and, when ``figures`` names the run, Figs. 7-10, at the same time:
+    the log in a thread (the numba formatter and the file writes release the GIL), the
+    figures from the log's columns in memory on this one. Returns the log's path."""
+    import threading
+
+    from exowalk.sim.log import log_columns, write_log
+
+    if figures is None:
+        return write_log(log, folder, fmt=log_format, metrics=metrics)[0]
+    from exowalk.analysis.figures_tracking import TRACKING_COLUMNS, tracking_sections
+
+    result: dict = {}
+
+    def writer() -> None:
+        try:
+            result["path"] = write_log(log, folder, fmt=log_format, metrics=metrics)[0]
+        except BaseException as err:  # raised again on the main thread
+            result["error"] = err
+
+    th = threading.Thread(target=writer, name="exowalk-log-writer")
+    th.start()
+    try:
+        cols = log_columns(log)
+        tracking_sections(folder, figures, data={c: cols[c] for c in TRACKING_COLUMNS}, metrics=metrics)
+    finally:
+        th.join()
+    if "error" in result:
+        raise result["error"]
+    return result["path"]
+
+
 @app.command("simulate")
 def simulate(
     out: OutOpt,
@@ -139,32 +171,33 @@ def simulate(
     config: ConfigOpt = None,
 ) -> None:
     """Track the planned gait with a controller on the simulated exoskeleton + wearer."""
-    from exowalk.control.registry import make_controller
     from exowalk.errors import ExowalkError
     from exowalk.io.tables import LOG_FORMATS
-    from exowalk.planning import plan_gait
-    from exowalk.sim.log import write_log
     from exowalk.sim.loop import simulate as run
+    from exowalk.sim.prepare import cacheable, prepared_run
 
     cfg = with_plant(get_config(config), plant)
     check_duration(duration)
     if log_format not in LOG_FORMATS:
         raise ExowalkError("--log-format", f"must be one of {', '.join(LOG_FORMATS)}, got {log_format!r}")
     folder = out_dir(out)
-    plan = plan_gait(cfg)
-    traj = plan.trajectory
-    ctrl = make_controller(controller, cfg, traj)
-    log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True, plan=plan)
-    log_file, _ = write_log(log, folder, fmt=log_format)
-    if figures:
-        from exowalk.analysis.figures_tracking import tracking_sections
+    if cacheable(cfg):  # the suspended plant: plan, controller and D_d from the disk cache when there
+        plan = None
+        traj, ctrl = prepared_run(cfg, controller)
+    else:
+        from exowalk.control.registry import make_controller
+        from exowalk.planning import plan_gait
 
-        tracking_sections(folder, controller)
-        if log.ground is not None:
-            from exowalk.analysis.figures_ground import ground_figures
-
-            ground_figures(folder, controller, (cfg.body.foot_length, cfg.body.foot_width))
+        plan = plan_gait(cfg)
+        traj = plan.trajectory
+        ctrl = make_controller(controller, cfg, traj)
+    log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True, plan=plan, cache=plan is None)
     m = log.metrics()
+    log_file = write_outputs(log, folder, log_format, m, controller if figures else None)
+    if figures and log.ground is not None:
+        from exowalk.analysis.figures_ground import ground_figures
+
+        ground_figures(folder, controller, (cfg.body.foot_length, cfg.body.foot_width))
     typer.echo(f"{controller}: {log.duration:.1f} s simulated in {log.wall_s:.2f} s "
                f"({log.realtime_factor:.0f}x real time), {m['saturated_ticks']} joint-ticks clipped by the drive, "
                f"{m['at_limit_ticks']} at the torque limit")

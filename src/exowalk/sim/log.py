@@ -18,7 +18,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from exowalk.errors import ExowalkError
 from exowalk.io.tables import LOG_FORMATS, write_csv, write_parquet
@@ -49,12 +48,14 @@ def log_columns(log: SimLog) -> dict[str, np.ndarray]:
     return cols
 
 
-def log_frame(log: SimLog) -> pd.DataFrame:
-    """The log as a DataFrame (the columns of ``log.csv``)."""
+def log_frame(log: SimLog):
+    """The log as a pandas DataFrame (the columns of ``log.csv``)."""
+    import pandas as pd
+
     return pd.DataFrame(log_columns(log))
 
 
-def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv") -> tuple[Path, Path]:
+def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv", metrics: dict | None = None) -> tuple[Path, Path]:
     """Write the log (``fmt``: csv, parquet or both) and ``metrics.json`` into ``out_dir``.
 
     What ``exowalk simulate`` writes (DESIGN.md's contract; the columns are this module's).
@@ -68,6 +69,8 @@ def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv") -> tuple[Path,
     fmt : {"csv", "parquet", "both"}, default "csv"
         ``log.csv`` (t [s], q [rad], dq [rad/s], qd, dqd, tau, tau_cmd, dist, distd [N m]
         per joint, then the controller's signals), ``log.parquet`` (same columns), or both.
+    metrics : dict, optional
+        ``log.metrics()`` when the caller has it already (default: computed here).
 
     Returns
     -------
@@ -89,5 +92,5 @@ def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv") -> tuple[Path,
     if fmt in ("csv", "both"):
         path = write_csv(cols, out / "log.csv")
     mpath = out / "metrics.json"
-    mpath.write_text(json.dumps(log.metrics(), indent=2) + "\n")
+    mpath.write_text(json.dumps(log.metrics() if metrics is None else metrics, indent=2) + "\n")
     return path, mpath

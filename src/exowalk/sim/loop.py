@@ -8,6 +8,12 @@ q_d(0) with zero velocity. The loop allocates nothing per tick: the reference is
 before the loop and every log array is preallocated. The simulator knows nothing of the
 controller beyond the protocol of ``exowalk.control.base`` (``reset``, ``step``, ``signals``);
 every entry of ``signals()`` is logged per tick (arrays of 6 as ``<name>_<joint>`` columns).
+A controller whose ``signals()`` returns the same dict of views into one array every time
+(the ARCs: rows of their state's signal array) is logged with one copy of that array per
+tick (``signal_block``), the same values as copying the entries one by one; any other is
+read entry by entry every tick. Per tick the loop crosses into compiled code five times:
+``tick_in`` (reference row in, state row out), the controller's ``step``, the plant's
+``apply`` (saturation), ``tick_out`` (torques and signal block out) and ``advance`` (MuJoCo).
 
 On the ground (``plant.condition = "ground"``) the plant is a
 :class:`~exowalk.sim.ground.GroundPlant` held by crutches at the plan's pelvis path; its
@@ -22,13 +28,36 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS, N_JOINTS
 from exowalk.reference import JointTrajectory, Reference, gait_phase_array
-from exowalk.sim import _kernels as K
 from exowalk.sim.plant import MujocoPlant
+
+
+@njit(cache=True)
+def _tick_in(k, QD, DQD, DDQD, q, dq, ddq, qt, dqt, Q, DQ):
+    """``load_row`` and ``store_state`` in one call: reference row k into the Reference's arrays,
+    the plant's true state into row k of the log."""
+    for i in range(q.shape[0]):
+        q[i] = QD[k, i]
+        dq[i] = DQD[k, i]
+        ddq[i] = DDQD[k, i]
+        Q[k, i] = qt[i]
+        DQ[k, i] = dqt[i]
+
+
+@njit(cache=True)
+def _tick_out(k, tau_cmd, tau, TAUC, TAU, sig, SIG):
+    """``store_torque`` and the controller's signal block (``sig``, flat) into row k of ``SIG``."""
+    for i in range(tau.shape[0]):
+        TAUC[k, i] = tau_cmd[i]
+        TAU[k, i] = tau[i]
+    for i in range(sig.shape[0]):
+        SIG[k, i] = sig[i]
+
 
 
 @dataclass(eq=False)
@@ -162,6 +191,33 @@ def phase_table(trajectory, t: np.ndarray) -> np.ndarray:
     return np.array([trajectory.phase(float(x)) for x in t])
 
 
+def signal_block(controller, sig: dict | None) -> tuple[np.ndarray, dict[str, tuple[int, int]]] | None:
+    """``(flat, {name: (start, stop)})`` when every entry of ``sig`` (``controller.signals()``)
+    is a contiguous float64 view into one C-contiguous array whose flat view is ``flat``,
+    ``sig[name] == flat[start:stop]``, and ``signals()`` returns that same dict again; else None."""
+    if not sig or controller.signals() is not sig:
+        return None
+    base = None
+    for v in sig.values():
+        if type(v) is not np.ndarray or v.dtype != np.float64 or v.ndim != 1 or v.strides != (8,):
+            return None
+        b = v.base
+        if b is None or (base is not None and b is not base):
+            return None
+        base = b
+    if base is None or type(base) is not np.ndarray or base.dtype != np.float64 or not base.flags.c_contiguous:
+        return None
+    flat = base.reshape(-1)
+    start0 = flat.__array_interface__["data"][0]
+    layout = {}
+    for name, v in sig.items():
+        off = v.__array_interface__["data"][0] - start0
+        if off % 8 or off < 0 or off // 8 + v.size > flat.size:
+            return None
+        layout[name] = (off // 8, off // 8 + v.size)
+    return flat, layout
+
+
 def _progress(enabled: bool, n: int):
     if not (enabled and sys.stderr.isatty()):
         return None
@@ -182,6 +238,7 @@ def simulate(
     progress: bool = False,
     plant: MujocoPlant | None = None,
     plan=None,
+    cache: bool = False,
 ) -> SimLog:
     """Run ``controller`` on the plant tracking ``trajectory`` for ``duration`` seconds.
 
@@ -210,6 +267,9 @@ def simulate(
         On the ground: the plan whose pelvis path and ZMP the run is held to and judged
         against (default ``plan_gait(cfg)``). A fall ends the run early: the log then has
         the ticks up to the fall.
+    cache : bool, default False
+        Read the plant's disturbance tables from the disk cache (:mod:`exowalk.sim.prepare`;
+        the same arrays), as ``exowalk simulate`` does.
 
     Returns
     -------
@@ -244,7 +304,7 @@ def simulate(
             plant = GroundPlant(cfg, pelvis_table(plan, t), seed=seed, horizon=n * dt, gait_period=trajectory.period,
                                 joint_path=QD)
         else:
-            plant = MujocoPlant(cfg, seed=seed, horizon=n * dt, gait_period=trajectory.period)
+            plant = MujocoPlant(cfg, seed=seed, horizon=n * dt, gait_period=trajectory.period, cache=cache)
     name = getattr(controller, "name", type(controller).__name__)
 
     PHASE = phase_table(trajectory, t).tolist()  # Python floats: ref.phase = PHASE[k] allocates nothing
@@ -256,15 +316,21 @@ def simulate(
     plant.reset(QD[0], np.zeros(N_JOINTS))
     controller.reset()
     sig0 = controller.signals() if hasattr(controller, "signals") else {}
-    sig_bufs = {k: np.zeros((n, np.asarray(v).size)) for k, v in (sig0 or {}).items()}
-    sig_items = list(sig_bufs.items())
+    block = signal_block(controller, sig0)
+    if block is not None:  # one copy per tick of the array the signals are views of
+        sig_flat, layout = block
+        SIG = np.zeros((n, sig_flat.size))
+        sig_items = []
+    else:
+        sig_flat, SIG = np.zeros(0), np.zeros((n, 0))
+        sig_items = [(k, np.zeros((n, np.asarray(v).size))) for k, v in (sig0 or {}).items()]
     signals = controller.signals if sig_items else None
 
     ref = Reference()
     rq, rdq, rddq = ref.q, ref.dq, ref.ddq
     step, apply, advance = controller.step, plant.apply, plant.advance
     qm, dqm, qt, dqt = plant.q, plant.dq, plant.q_true, plant.dq_true
-    load_row, store_state, store_torque = K.load_row, K.store_state, K.store_torque
+    tick_in, tick_out = _tick_in, _tick_out
     bar = _progress(progress and n * dt >= 5.0, n)
     chunk = 1000
     wall0 = time.perf_counter()
@@ -274,10 +340,9 @@ def simulate(
             tk = k * dt
             ref.t = tk
             ref.phase = PHASE[k]
-            load_row(k, QD, DQD, DDQD, rq, rdq, rddq)
-            store_state(k, qt, dqt, Q, DQ)
+            tick_in(k, QD, DQD, DDQD, rq, rdq, rddq, qt, dqt, Q, DQ)
             tau = step(tk, qm, dqm, ref)
-            store_torque(k, tau, apply(tau), TAUC, TAU)
+            tick_out(k, tau, apply(tau), TAUC, TAU, sig_flat, SIG)
             if signals is not None:
                 sig = signals()
                 for key, buf in sig_items:
@@ -294,6 +359,7 @@ def simulate(
             bar[0].stop()
     wall = time.perf_counter() - wall0
 
+    sig_bufs = dict(sig_items) if block is None else {key: SIG[:, a:b] for key, (a, b) in layout.items()}
     plant_columns, ground_info = {}, None
     if ground:
         n = k + 1

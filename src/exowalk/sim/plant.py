@@ -34,7 +34,6 @@ from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import N_JOINTS
 from exowalk.model import PlantModel, plant_model
-from exowalk.model.disturbances import disturbance_table
 from exowalk.sim import _kernels as K
 
 
@@ -70,6 +69,9 @@ class MujocoPlant:
         T of the periodic disturbance D [s] (default 2 k T_S).
     model : PlantModel, optional
         A prebuilt :func:`plant_model` (default: built from ``cfg``).
+    cache : bool, default False
+        Read the disturbance tables from the disk cache of :mod:`exowalk.sim.prepare` (the
+        same arrays; computed and stored on a miss).
 
     Notes
     -----
@@ -84,6 +86,7 @@ class MujocoPlant:
         horizon: float | None = None,
         gait_period: float | None = None,
         model: PlantModel | None = None,
+        cache: bool = False,
     ):
         self.cfg = cfg
         self.period = 1.0 / cfg.control.rate_hz
@@ -106,9 +109,16 @@ class MujocoPlant:
         if abs(ticks_T - round(ticks_T)) < 1e-6 and round(ticks_T) > 0:
             per = int(round(ticks_T))
             n = per * int(math.ceil(n / per))
-        self.dist_periodic, self.dist_nonperiodic = disturbance_table(
-            cfg.plant.disturbance, self.gait_period, self.period, n, self.seed
-        )
+        if cache:  # the same table, read back from exowalk.sim.prepare's disk cache when there
+            from exowalk.sim.prepare import disturbances
+
+            self.dist_periodic, self.dist_nonperiodic = disturbances(cfg, self.gait_period, self.period, n, self.seed)
+        else:
+            from exowalk.model.disturbances import disturbance_table  # SciPy's filters: imported when used
+
+            self.dist_periodic, self.dist_nonperiodic = disturbance_table(
+                cfg.plant.disturbance, self.gait_period, self.period, n, self.seed
+            )
         self._dist = self.dist_periodic + self.dist_nonperiodic  # (n, 6), exowalk order
         self._n_dist = n
 
