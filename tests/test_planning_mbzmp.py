@@ -42,7 +42,7 @@ def _single_support_margin(cfg, plan, every=0.01):
 def test_ground_default_keeps_20mm_in_single_support(cfg, plan):
     z = plan.meta["multibody_zmp"]
     assert z["corrected"] and plan.meta["multibody_zmp_margin_mm"] >= 20.0
-    assert z["margin_uncorrected_mm"] < 0.0  # what the correction fixes
+    assert plan.meta["multibody_zmp_margin_mm"] > z["margin_uncorrected_mm"] + 20.0  # what the correction adds
     single, every = _single_support_margin(cfg, plan, 0.002)
     assert single >= 0.020
     # the planner's own coarse check agrees with the independent one

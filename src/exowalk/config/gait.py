@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, PositiveFloat, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
 from exowalk.config.base import StrictModel
+
+LANDING_SPEED = 0.3  # m/s: the ground default of gait.landing_speed (docs/interpretation.md)
 
 
 class StepConfig(StrictModel):
@@ -78,9 +80,22 @@ class GaitConfig(StrictModel):
         "too fast), reported on stderr and in plan.json; false keeps the literal plan "
         "(see planning/drive_limits.py)",
     )
+    landing_speed: NonNegativeFloat | None = Field(
+        None,
+        description="downward speed of the swing ankle at the planned touch-down [m/s of the stretched "
+        "walk], the reference then pressing below the floor over the first half of the double support "
+        "(beyond the paper, planning/ankle.py); default: LANDING_SPEED on plant.condition = 'ground', "
+        "0 (eq. 13 literally) for 'suspended'",
+    )
     multibody_zmp_correction: bool | None = Field(
         None,
         description="correct the pelvis so that the full model's ZMP follows the planned ZMP "
         "(beyond the paper, planning/mbzmp.py); default: on for plant.condition = 'ground', "
         "off for 'suspended'",
+    )
+    multibody_zmp_band_x: NonNegativeFloat | None = Field(
+        None, le=1.0,
+        description="how far forward or back of the planned ZMP the full model's ZMP may stray before the "
+        "correction acts [m]; default foot_length/2 - 40 mm (0 keeps it under the ankle, where eq. 9 puts it; "
+        "measured worse on the ground, docs/interpretation.md)",
     )

@@ -251,9 +251,10 @@ class GroundConfig(StrictModel):
         20.0, description="passive ankle roll (inversion/eversion) stiffness [N m/rad]"
     )
     ankle_rest: Literal["neutral", "foot_flat"] = Field(
-        "neutral", description="rest angle of the ankle springs: neutral (the foot at right angles to the "
-        "shank: purely passive) or foot_flat (the angle that keeps the sole level for the reference posture: "
-        "the wearer holding the foot as the plan assumes, compliant about it)"
+        "foot_flat", description="rest angle of the ankle springs: foot_flat (default: the angle that keeps the "
+        "sole level for the reference posture, the wearer holding the foot as the plan assumes, compliant about "
+        "it, the dampers about its rate) or neutral (the foot at right angles to the shank: purely passive; "
+        "the swing foot then hangs toe-down and drags, docs/interpretation.md)"
     )
     fall_distance: PositiveFloat = Field(0.15, description="the run ends when the pelvis is this far from its plan [m]")
     crutch: CrutchConfig = Field(default_factory=CrutchConfig)

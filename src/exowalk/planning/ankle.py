@@ -11,10 +11,23 @@ single-support part of the step (``T_S - T_t`` for a repeated step, ``T_S - T_t/
 initial one, see :mod:`exowalk.planning.footsteps`); ``t_X`` and ``t_Z`` keep their fraction of
 the step (``t_X T_sw / T_S``). The stance ankle is fixed; ``y`` of each ankle stays on its
 foot line ``+-hip_spacing/2``; ``z`` of the ankle joint is ``ankle_height + z_f``.
+
+**Landing (ground only, beyond the paper).** Eq. 13 lands the ankle with zero vertical speed,
+so on a real floor a few millimetres of height error move the touch-down by tenths of a
+second (docs/interpretation.md, "Walking on the ground"). With a landing speed ``v > 0``
+(``gait.landing_speed``; default on the ground, 0 suspended) the z spline ends with
+``z'(T_sw) = -v`` instead of 0, and the reference goes on below the floor after the planned
+touch-down: a "press" ``p(s)`` over the first half of the double support, ``press = T_t/2``:
+the polynomial of degree 7 that starts at 0 with slope ``-v`` and the spline's second and
+third derivatives at ``T_sw`` (C3 with the swing) and ends on the floor at rest, its first
+three derivatives 0 (C3 with the stance), by the end of the step. A
+height error ``e`` then moves the touch-down by ``e / v`` only, and the pressing leg takes
+the load at the planned time. The x spline is unchanged (the foot lands at rest horizontally).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -32,22 +45,62 @@ class SwingShape:
     duration: float
     x: CubicSpline
     z: CubicSpline
+    press: float = 0.0  # length of the landing press after touch-down (0: none) [s]
+    press_coef: tuple[float, ...] = ()  # its polynomial, coefficients of s^0 .. s^7 [m]
+
+    def press_z(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The press and its two derivatives at ``s`` in [0, press] after touch-down."""
+        c = self.press_coef
+        z = np.zeros_like(s)
+        zd = np.zeros_like(s)
+        zdd = np.zeros_like(s)
+        for i in range(len(c) - 1, -1, -1):  # Horner for the value and both derivatives
+            zdd = zdd * s + 2.0 * zd
+            zd = zd * s + z
+            z = z * s + c[i]
+        return z, zd, zdd
+
+    @property
+    def press_depth(self) -> float:
+        """The lowest point of the press below the floor [m] (0 without one)."""
+        if self.press <= 0.0:
+            return 0.0
+        return float(-self.press_z(np.linspace(0.0, self.press, 401))[0].min())
 
 
-def swing_shape(step: StepConfig, duration: float) -> SwingShape:
-    """The swing of ``step`` compressed into ``duration`` (cached: splines are immutable)."""
+def swing_shape(step: StepConfig, duration: float, landing_speed: float = 0.0, press: float = 0.0) -> SwingShape:
+    """The swing of ``step`` compressed into ``duration`` (cached: splines are immutable).
+
+    ``landing_speed`` [m/s of the same time as ``duration``] > 0 with ``press`` > 0 adds the
+    landing of the module docstring; 0 is eq. 13 literally."""
     assert step.t_X is not None and step.t_Z is not None  # StepConfig fills them from T_S
+    v, pr = (float(landing_speed), float(press)) if landing_speed > 0.0 and press > 0.0 else (0.0, 0.0)
     return _swing_shape(float(step.T_S), float(step.t_X), float(step.t_Z), float(step.h_f),
-                        float(duration))
+                        float(duration), v, pr)
+
+
+def _press_coef(v: float, a0: float, j0: float, T: float) -> tuple[float, ...]:
+    """Degree-7 p on [0, T]: p(0) = 0, p'(0) = -v, p''(0) = a0, third derivative j0 at 0, and
+    p with its first three derivatives 0 at T (C3 at both ends: no kink in the jerk either)."""
+    A = np.zeros((8, 8))
+    for d in range(4):
+        A[d, d] = math.factorial(d)
+        for i in range(d, 8):
+            A[4 + d, i] = math.factorial(i) / math.factorial(i - d) * T ** (i - d)
+    return tuple(float(c) for c in np.linalg.solve(A, np.array([0.0, -v, a0, j0, 0.0, 0.0, 0.0, 0.0])))
 
 
 @lru_cache(maxsize=64)
-def _swing_shape(T_S: float, t_X: float, t_Z: float, h_f: float, duration: float) -> SwingShape:
+def _swing_shape(T_S: float, t_X: float, t_Z: float, h_f: float, duration: float, v: float = 0.0,
+                 press: float = 0.0) -> SwingShape:
     f = duration / T_S
     tX, tZ = t_X * f, t_Z * f
     x = CubicSpline([0.0, tX, duration], [0.0, 0.5, 1.0], bc_type="clamped")
-    z = CubicSpline([0.0, tZ, duration], [0.0, h_f, 0.0], bc_type="clamped")
-    return SwingShape(duration, x, z)
+    if v == 0.0:
+        z = CubicSpline([0.0, tZ, duration], [0.0, h_f, 0.0], bc_type="clamped")
+        return SwingShape(duration, x, z)
+    z = CubicSpline([0.0, tZ, duration], [0.0, h_f, 0.0], bc_type=((1, 0.0), (1, -v)))
+    return SwingShape(duration, x, z, press, _press_coef(v, float(z(duration, 2)), float(z(duration, 3)), press))
 
 
 def _eval(sp: CubicSpline, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -77,6 +130,13 @@ def ankle_trajectories(fs: Footsteps, shapes: dict[int, SwingShape], ankle_heigh
         pos[:, 1] = side * fs.half_spacing
         pos[:, 2] = ankle_height
         for kind, shape in shapes.items():
+            if shape.press > 0.0:  # the landing press after this kind's touch-downs
+                sp = (j >= 0) & ~swinging & (kd[jj] == kind) & (s < shape.duration + shape.press)
+                if sp.any():
+                    P, Pd, Pdd = shape.press_z(s[sp] - shape.duration)
+                    pos[sp, 2] += P
+                    vel[sp, 2] = Pd
+                    acc[sp, 2] = Pdd
             sel = swinging & (kd[jj] == kind)
             if not sel.any():
                 continue

@@ -94,6 +94,23 @@ class GaitPlan:
         return np.stack([self.signals[name + s] for s in ("_x", "_y", "_z")], axis=1)
 
 
+def landing_speed(cfg: ExowalkConfig) -> float:
+    """``gait.landing_speed`` [m/s, stretched], resolved: LANDING_SPEED on the ground, 0 suspended."""
+    from exowalk.config.gait import LANDING_SPEED
+
+    v = cfg.gait.landing_speed
+    if v is None:
+        return LANDING_SPEED if getattr(cfg.plant, "condition", "suspended") == "ground" else 0.0
+    return float(v)
+
+
+def zmp_band_x(cfg: ExowalkConfig) -> float | None:
+    """``gait.multibody_zmp_band_x`` [m], None for :func:`~exowalk.planning.mbzmp.correct`'s
+    default (foot_length/2 - 40 mm; measured better on the ground than 0, docs/interpretation.md)."""
+    v = cfg.gait.multibody_zmp_band_x
+    return None if v is None else float(v)
+
+
 def _periodic_step(cfg: ExowalkConfig) -> int:
     """Step whose end starts the repeated cycle: 0 when the initial step is half a stride."""
     return 0 if abs(cfg.gait.initial_step.L_S - 0.5 * cfg.gait.step.L_S) < 1e-12 else 1
@@ -184,9 +201,10 @@ def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool =
             f"must cover the start and one whole cycle: at least {periodic_start + period:g} s, "
             f"got {g.duration:g} s",
         )
+    v_land = k * landing_speed(cfg)  # gait time
     shapes = {
-        0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0])),
-        1: swing_shape(g.step, g.step.T_S - g.T_t),
+        0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0]), v_land, 0.5 * g.T_t),
+        1: swing_shape(g.step, g.step.T_S - g.T_t, v_land, 0.5 * g.T_t),
     }
     correction = None
     if wm is not None:
@@ -201,7 +219,8 @@ def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool =
 
         correction = mbzmp.correct(wm, motion, fs, k, periodic_start, period,
                                    (cfg.body.foot_length, cfg.body.foot_width),
-                                   mbzmp.MAX_ITER if correct else 0, ramp=k * g.weight_shift)
+                                   mbzmp.MAX_ITER if correct else 0, ramp=k * g.weight_shift,
+                                   band_x=zmp_band_x(cfg))
     offset = correction.offset if (correction is not None and correct) else None
     nP, nS = period / g.dt, periodic_start / g.dt
     whole = abs(nP - round(nP)) < 1e-9 * nP and abs(nS - round(nS)) < 1e-9 * max(nS, 1.0)
@@ -224,6 +243,8 @@ def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool =
     for arr in sig.values():
         arr.setflags(write=False)
     meta = _meta(cfg, fs, w, b, k, q_range, period, periodic_start, float(t[-1]))
+    meta["landing"] = {"speed_mps": v_land / k, "press_s": k * shapes[1].press,
+                       "press_depth_mm": 1000.0 * max(sh.press_depth for sh in shapes.values())}
     return GaitPlan(traj, sig, meta, fs, ref, shapes, correction)
 
 

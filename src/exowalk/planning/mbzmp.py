@@ -312,20 +312,24 @@ def com_gain(wm, evaluate: Evaluate, S: float, P: float, delta: float = 0.01) ->
 
 
 def correct(wm, evaluate: Evaluate, fs: Footsteps, k: float, S: float, P: float,
-            foot: tuple[float, float], iterations: int = MAX_ITER, ramp: float = np.inf) -> Correction:
+            foot: tuple[float, float], iterations: int = MAX_ITER, ramp: float = np.inf,
+            band_x: float | None = None) -> Correction:
     """Run the fixed point (``iterations = 0``: only the check of the uncorrected plan).
 
     ``evaluate(t, offset)`` returns, at stretched times ``t``, the planned motion with the
     pelvis offset: ``pelvis``, ``pelvis_vel``, ``pelvis_acc`` (n, 3), ``q``, ``dq``, ``ddq``
     (n, 6), ``zmp`` (n, 2) and ``support`` (n,). The pass with the largest smallest margin is
-    kept (the uncorrected plan is pass 0); the iteration also stops when the margin falls
+    kept (the uncorrected plan is pass 0); ``band_x``: the forward dead band of the ZMP error
+    [m] (default ``foot_length / 2 - X_MARGIN``; 0 makes the full ZMP follow the plan's in x
+    too, as passive ankles need); the iteration also stops when the margin falls
     twice in a row or an offset makes the legs unreachable (a gait far from feasible).
     """
     from exowalk.errors import ExowalkError
     from exowalk.model.multibody import zmp_from_states
 
     grid = coarse_grid(S, P)
-    band = np.array([max(0.0, 0.5 * foot[0] - X_MARGIN), 0.0])
+    bx = max(0.0, 0.5 * foot[0] - X_MARGIN) if band_x is None else float(band_x)
+    band = np.array([bx, 0.0])
     t = grid.t
     off = zero_offset(S, P)
     o_s = np.zeros((grid.m1 + 1, 2))

@@ -162,7 +162,9 @@ def ground_read(cfrc_ext, c, feet, pelvis_body, xfrc, qpos, P, k, fall_distance,
 
 
 @njit(cache=True)
-def ankle_springs(qpos, qadr, dadr, A, k, K, qfrc):
-    """qfrc[dadr[i]] = -K[i] (qpos[qadr[i]] - A[k, i]): the ankle springs about a moving rest angle."""
+def ankle_springs(qpos, qadr, dadr, A, AD, k, K, C, qfrc):
+    """qfrc[dadr[i]] = -K[i] (qpos[qadr[i]] - A[k, i]) + C[i] AD[k, i]: the ankle springs about a
+    moving rest angle A (its rate AD); with the joint's own damping -C q_dot the damper acts on
+    q_dot - AD, i.e. about the moving rest as well."""
     for i in range(qadr.shape[0]):
-        qfrc[dadr[i]] = -K[i] * (qpos[qadr[i]] - A[k, i])
+        qfrc[dadr[i]] = -K[i] * (qpos[qadr[i]] - A[k, i]) + C[i] * AD[k, i]

@@ -17,7 +17,10 @@ why (the pelvis more than ``plant.ground.fall_distance`` from its plan, or a bod
 the soles touching the floor); ``advance`` then does nothing more.
 
 With ``plant.ground.ankle_rest = "foot_flat"`` the ankle springs act about the flat-foot
-angles of ``joint_path`` (the reference q per tick), applied as generalised forces.
+angles of ``joint_path`` (the reference q per tick; without one, of the pose at ``reset``),
+applied as generalised forces, and the
+ankle dampers about their rate (the joint's damping -c q_dot plus c times the rest angle's
+rate, by central differences): the wearer holds the foot level, compliantly.
 
 At ``reset(q, dq)`` the pelvis stands upright at the plan's first pose, the joints at ``q`` and
 the ankles at the angles that put both soles flat (:func:`~exowalk.model.ground.flat_foot_ankles`).
@@ -106,14 +109,22 @@ class GroundPlant(MujocoPlant):
         self.fall_reason = ""
         # ankle_rest = foot_flat: springs about the flat-foot angles of the reference joint path
         self._arest = None
+        self._hold_rest = False  # foot_flat without a joint path: the rest of the pose at reset
         if gr.ankle_rest == "foot_flat":
             if joint_path is None:
-                raise ExowalkError("plant.ground.ankle_rest", "foot_flat needs the reference joint path")
-            qref = np.asarray(joint_path, float)
-            self._arest = np.ascontiguousarray(np.stack([flat_foot_ankles(r) for r in qref]))
+                self._hold_rest = True
+                self._arest = np.zeros((self.n_rows, 4))
+                self._arate = np.zeros((self.n_rows, 4))
+            else:
+                qref = np.asarray(joint_path, float)
+                self._arest = np.ascontiguousarray(np.stack([flat_foot_ankles(r) for r in qref]))
+                dt_c = 1.0 / cfg.control.rate_hz
+                self._arate = np.ascontiguousarray(np.gradient(self._arest, dt_c, axis=0) if len(qref) > 2
+                                                   else np.zeros_like(self._arest))
             self._ak = np.array([gr.ankle_stiffness, gr.ankle_roll_stiffness] * 2)
             self._aq = np.ascontiguousarray(gm.ankle_qpos, dtype=np.int64)
             self._ad = np.ascontiguousarray(gm.ankle_dof, dtype=np.int64)
+            self._ac = np.ascontiguousarray(self.model.dof_damping[self._ad], dtype=np.float64)
 
     def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
         super().reset(q, dq)
@@ -122,6 +133,8 @@ class GroundPlant(MujocoPlant):
         d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
         d.qvel[0:3] = self.V[0]
         d.qpos[gm.ankle_qpos] = flat_foot_ankles(np.asarray(q, float))
+        if self._hold_rest:
+            self._arest[:] = flat_foot_ankles(np.asarray(q, float))
         mujoco.mj_forward(self.model, d)
         self.ground_log[:] = np.nan
         self.fell, self.fall_time, self.fall_reason = False, math.nan, ""
@@ -158,7 +171,8 @@ class GroundPlant(MujocoPlant):
         K.crutch_wrench(self._qpos_all, self._qvel_all, self.P, self.V, self.tick, self.K, self.D, self.Kr,
                         self.Dr, self.lift, self._xipos, self._xfrc, self.ground_log)
         if self._arest is not None:
-            K.ankle_springs(self._qpos_all, self._aq, self._ad, self._arest, self.tick, self._ak, self._qfrc)
+            K.ankle_springs(self._qpos_all, self._aq, self._ad, self._arest, self._arate, self.tick, self._ak,
+                            self._ac, self._qfrc)
         super().advance()
         if self.tick < self.n_rows:
             self._read()
