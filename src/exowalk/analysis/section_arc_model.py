@@ -158,11 +158,13 @@ def arc_model_section(study: Path, report_dir: Path) -> tuple[Section, list[list
             before = float(ph.loc[k0 - 1, "mean_rmse_deg"])
             after = ph["mean_rmse_deg"].to_numpy()[k0:]
             back = next((i + 1 for i, x in enumerate(after) if x <= 1.2 * before), None)
+            verdict = "meets" if back is not None and back <= 2 else "MISSES"
+            if dist != "gait-locked":  # D no longer repeats with the gait: no memory can learn it
+                verdict = "n/a (D does not repeat with the gait)"
             targets.append([f"speed change (k = 1.25), phase memory, D {dist}: per-cycle RMSE back within 20 % "
                             "of its value before the change within two cycles",
                             f"before {before:.4f} deg; cycles after: " + ", ".join(f"{x:.4f}" for x in after)
-                            + (f"; back in cycle {back}" if back else "; not back"),
-                            "meets" if back is not None and back <= 2 else "MISSES"])
+                            + (f"; back in cycle {back}" if back else "; not back"), verdict])
     tables.insert(0, Table("Targets (docs/tuning.md) and this run", ["target", "this run", "verdict"], targets))
 
     png = study / "long_walk.png"
@@ -177,7 +179,10 @@ def arc_model_section(study: Path, report_dir: Path) -> tuple[Section, list[list
         figs.append(Figure(rel(png), "Mean RMSE per gait cycle around a change of speed (the walk slows by 1.25 "
                            "after four cycles). 'gait-locked': the periodic disturbance D follows the gait's phase "
                            "(Assumption 1 for a gait of changing speed); 'clock': D keeps the old period, so it no "
-                           "longer repeats with the gait and no gait-indexed memory can learn it."))
+                           "longer repeats with the gait and no gait-indexed memory can learn it. 'no speed rule': "
+                           "the phase memory without rule 5 (the model's torque at the new speed, and no learning "
+                           "of the loop's response to the step in speed): its memory holds the old speed's "
+                           "inertial torque and replays the step's transient one cycle later."))
     tune = json.loads((study / "tune.json").read_text())
     tables.append(Table("exowalk tune: the derived design per joint", tune["header"], tune["rows"]))
     if seeds is not None and len(seeds):
@@ -192,8 +197,10 @@ def arc_model_section(study: Path, report_dir: Path) -> tuple[Section, list[list
         "second-order loop of a stated bandwidth and damping, within the drive's torque and the encoder's "
         "noise; the repetitive law learns through a zero-phase Q filter and a phase lead (beyond the paper); "
         "the observer is slower than the loop by a Routh rule and hands what repeats over to the learning; "
-        "the RBF network starts from the model's inverse dynamics. pd-matched and pd-ff show how much of the "
-        "gain comes from stiffer feedback and from the model alone.",
+        "the RBF network starts from the model's inverse dynamics; at another walking speed the feedforward "
+        "follows the model's inverse dynamics at that speed (G + sigma b dq0 + sigma^2 (M ddq0 + C dq0) along "
+        "the same path) and the loop's response to a step in speed is not learned. pd-matched and pd-ff show "
+        "how much of the gain comes from stiffer feedback and from the model alone.",
     ]
     claims = [["(beyond the paper) an ARC with the paper's structure and model-derived gains tracks "
                "better than PD", targets[0][1], "agrees" if targets[0][2] == "meets" else "DISAGREES"]]

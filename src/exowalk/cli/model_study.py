@@ -12,8 +12,9 @@
 - ``model_error.csv``: ``case, controller, joint, rmse_deg, rmse_last_deg`` with the controller's
   model built from 73 kg / mass_scale 1 while the plant's wearer is 55 or 95 kg, and with
   ``control.nominal.mass_scale`` 0.7 and 1.3 on the default plant;
-- ``speed_change.csv``: ``memory, cycle, t_start, mean_rmse_deg, period_s`` of a walk whose speed
-  changes by k = 1.25 mid-way (``SpeedSchedule``), with the phase and the time memory;
+- ``speed_change.csv``: ``disturbance, memory, cycle, t_start, mean_rmse_deg, period_s`` of a walk
+  whose speed changes by k = 1.25 mid-way (``SpeedSchedule``), with the phase and the time memory,
+  and (memory ``phase (no speed rule)``) the phase memory without rule 5 of docs/tuning.md;
 - ``tune.json``: the ``exowalk tune`` table.
 """
 
@@ -70,8 +71,9 @@ def _runs(cfg, traj, names, duration, d_seed, **keys) -> list[dict]:
 
 
 def speed_change_rows(cfg, traj, name: str, seed, *, gait_locked: bool, memory: str, k: float = 1.25,
-                      switch: int = 4, after: int = 4) -> list[dict]:
-    """Mean RMSE per gait cycle of ``name`` when the walk slows by ``k`` after ``switch`` cycles.
+                      switch: int = 4, after: int = 4, controller=None) -> list[dict]:
+    """Mean RMSE per gait cycle of ``name`` (or of ``controller``, labelled ``memory``) when the
+    walk slows by ``k`` after ``switch`` cycles.
 
     ``gait_locked``: the periodic disturbance D follows the gait (D at the time the original-
     speed gait would be at the same phase; Assumption 1 for a gait of changing speed), else it
@@ -93,7 +95,8 @@ def speed_change_rows(cfg, traj, name: str, seed, *, gait_locked: bool, memory: 
         t_gait = np.where(t < t_sw, t, t_sw + (t - t_sw) / k)
         plant.dist_periodic[:] = periodic(t_gait, traj.period, cfg.plant.disturbance)
         plant._dist[:] = plant.dist_periodic + plant.dist_nonperiodic
-    log = simulate(cfg, make_controller(name, cfg, traj), sched, duration=dur, seed=s, plant=plant)
+    ctl = make_controller(name, cfg, traj) if controller is None else controller
+    log = simulate(cfg, ctl, sched, duration=dur, seed=s, plant=plant)
     e = np.rad2deg(log.q - log.qd)
     edges = [traj.periodic_start + c * traj.period for c in range(switch + 1)]
     edges += [edges[-1] + c * k * traj.period for c in range(1, after + 1)]
@@ -160,9 +163,14 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
 
     if not speed_change:
         return
+    from exowalk.control.model_build import make_model_arc
+
     sp_rows = []
     for locked in (True, False):
         for name, memory in (("arc-phase", "phase"), ("arc", "time")):
             sp_rows += speed_change_rows(cfg, traj, name, seed, gait_locked=locked, memory=memory)
+    sp_rows += speed_change_rows(cfg, traj, "arc-phase", seed, gait_locked=True, memory="phase (no speed rule)",
+                                 controller=make_model_arc(cfg, traj, name="arc-phase", memory="phase",
+                                                           speed_rule=False))
     pd.DataFrame(sp_rows).to_csv(folder / "speed_change.csv", index=False)
     echo("speed change: done")

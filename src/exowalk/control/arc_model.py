@@ -31,6 +31,18 @@ docs/tuning.md and an entry of docs/interpretation.md ("beyond the paper"):
   a position skipped by a faster gait is filled with the same correction. The memory acts only
   where the reference is on the periodic gait (``ref.phase >= 0``); where it leaves it (a stop
   into standing on the runtime) the learned torque fades out over 0.5 s, and back in.
+- **A change of walking speed** (rule 5). sigma = dq_d . dq0(p) / |dq0(p)|^2 is the reference's
+  speed over the plan's at its phase p (tables of ``params.speed``, linear between bins; held where
+  |dq0(p)| is under ``SPEED_HOLD`` of its RMS, 1 within ``SPEED_SNAP``). Away from sigma = 1 the
+  network is evaluated on the plan's state [q_d, dq0(p), ddq0(p)] and the model's speed scaling
+  moves H to the reference's speed (tau_ID = G + sigma V + sigma^2 A along the same path)::
+
+      H = beta^T w(plan) - (sigma - 1) V(p) - (sigma^2 - 1) A(p),   V = b dq0,  A = M ddq0 + C dq0
+
+  for tau1 and the observer alike. Where sigma steps by more than the velocity noise
+  (|d sigma| max|dq0(p)| > sigma_v) the update Gamma alpha s z and the transfer are held for the
+  loop's settling time (``settle``): the memory carries its value over the loop's response to
+  the step. At sigma = 1 the kernel is, bit for bit, the one without the rule.
 - **RBF inputs normalised** to [-1, 1] over the plan (x_n = (x - offset) scale), by default the
   desired state x = [q_d, dq_d, ddq_d] (``rbf_input``; the paper's input uses the measured dq
   and a filtered ddq, which turns the fitted model into a noisy acceleration feedback), the weights

@@ -8,6 +8,10 @@ inverse dynamics along the plan, the RBF normalisation, centres and model-fitted
 bundle for ``pd-matched`` (PD with the feedback's stiffness K Lambda and damping K) and
 ``pd-ff`` (the same PD + the model's tau_ID along the reference).
 
+Rule 5 (a change of walking speed): ``speed_tables`` tabulates at the B bins of the cycle the
+plan's dq0, ddq0 and the parts of the model's tau_ID that scale with the speed, b dq0 and
+M ddq0 + C dq0; ``make_model_arc`` passes them with the settling time of the loop.
+
 The RBF part (docs/tuning.md, rule 4): every input x = [q_d, dq, ddq] is mapped to [-1, 1]
 over the plan, x_n = (x - offset) scale; the l centres are the plan's x_n at l equal steps of
 time over the initial step and the first cycle; the Gaussian's standard deviation is
