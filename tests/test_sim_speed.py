@@ -181,3 +181,41 @@ def test_reused_tracking_figure_has_the_pixels_of_fresh_ones(tmp_path):
         reused = np.asarray(Image.open(tmp_path / f"fig{num}_x.png"))
         fresh = np.asarray(Image.open(tmp_path / f"fresh{num}.png"))
         assert reused.shape == fresh.shape and np.array_equal(reused, fresh), num
+
+
+def test_figure_worker_draws_what_this_process_draws(tmp_path, traj):
+    """write_outputs with the second process (FigureWorker) and without: the same log bytes and
+    the same PNG pixels; the worker reports success (no silent fallback)."""
+    from PIL import Image
+
+    from exowalk.analysis.figures_tracking import FigureWorker
+    from exowalk.cli.simulate_cmd import write_outputs
+
+    log = simulate(CFG, make_controller("pd", CFG, traj), traj, duration=0.6, seed=1)
+    m = log.metrics()
+    (tmp_path / "w").mkdir()
+    worker = FigureWorker()
+    try:
+        from exowalk.analysis.figures_tracking import TRACKING_COLUMNS
+        from exowalk.sim.log import log_columns
+
+        cols = log_columns(log)
+        worker.send(tmp_path / "w", "pd", {c: cols[c] for c in TRACKING_COLUMNS}, m)
+        assert worker.wait()
+    finally:
+        worker.close()
+    write_outputs(log, tmp_path / "w", "csv", m, None)
+    write_outputs(log, tmp_path / "i", "csv", m, "pd")  # figures in this process, log in a thread
+    assert (tmp_path / "w" / "log.csv").read_bytes() == (tmp_path / "i" / "log.csv").read_bytes()
+    for num in (7, 8, 9, 10):
+        a = np.asarray(Image.open(tmp_path / "w" / f"fig{num}_pd.png"))
+        b = np.asarray(Image.open(tmp_path / "i" / f"fig{num}_pd.png"))
+        assert np.array_equal(a, b), num
+
+
+def test_figure_worker_closed_before_a_job_leaves_nothing(tmp_path):
+    from exowalk.analysis.figures_tracking import FigureWorker
+
+    worker = FigureWorker()
+    worker.close()  # as after an error in the loop
+    assert worker._proc.returncode is not None

@@ -12,6 +12,11 @@ a min/max-per-pixel-column decimation measured no faster, 0.13 s against 0.14 s 
 changed 8 % of the pixels). What costs is the figure itself (axes, ticks, text: ~0.1 s a
 draw), so Figs. 7-9, which share one layout, are drawn on one figure whose lines and titles
 are replaced between them: the same pixels as a fresh figure each (tests/test_sim_speed.py).
+
+:class:`FigureWorker` draws them in a second Python process (``exowalk simulate`` on a run of
+5 s or more: a second interpreter costs ~1 s of CPU): started before the simulation, it imports matplotlib while
+the loop runs, receives the columns and metrics when the loop ends, and draws while the
+parent writes the log; if it fails, the parent draws them itself (the same function).
 """
 
 from __future__ import annotations
@@ -173,3 +178,85 @@ def tracking_sections(out_dir: str | Path, label: str | None = None,
         f"drive: {metrics.get('motor', '')}."
     ]
     return [Section(title=f"Tracking, {name} (Figs. 7-10)", text=text, figures=figs, tables=[table])]
+
+
+def serve() -> None:
+    """The process behind :class:`FigureWorker`: import matplotlib, read one pickled job
+    (``folder``, ``label``, ``data``, ``metrics``) from stdin, draw it, print ``ok``. EOF before
+    a job (the parent failed before its loop ended) ends it quietly."""
+    import pickle
+    import sys
+
+    _plt()  # while the parent simulates
+    try:
+        job = pickle.load(sys.stdin.buffer)
+    except EOFError:
+        return
+    tracking_sections(job["folder"], job["label"], data=job["data"], metrics=job["metrics"])
+    sys.stdout.write("ok\n")
+    sys.stdout.flush()
+
+
+class FigureWorker:
+    """Figs. 7-10 of one run drawn by a second Python process (:func:`serve`).
+
+    ``FigureWorker()`` starts it; ``send(folder, label, data, metrics)`` hands it the run (in a
+    thread: the pipe never blocks the caller); ``wait()`` returns True once it has written the
+    PNGs, False if it failed (draw them in this process then); ``close()`` ends it in any case."""
+
+    def __init__(self) -> None:
+        import os
+        import subprocess
+        import sys
+
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parents[2])  # the folder holding this exowalk package
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        env.setdefault("MPLBACKEND", "Agg")
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", "from exowalk.analysis.figures_tracking import serve; serve()"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+        self._sender = None
+
+    def send(self, folder: str | Path, label: str, data: Mapping, metrics: dict) -> None:
+        import pickle
+        import threading
+
+        job = {"folder": str(folder), "label": label, "metrics": metrics,
+               "data": {k: np.asarray(v) for k, v in data.items()}}
+        stdin = self._proc.stdin
+
+        def write() -> None:
+            try:
+                pickle.dump(job, stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                stdin.close()
+            except (OSError, ValueError):  # the process is gone: wait() says so
+                pass
+
+        self._sender = threading.Thread(target=write, name="exowalk-figure-job")
+        self._sender.start()
+
+    def wait(self, timeout: float = 300.0) -> bool:
+        import subprocess
+
+        if self._sender is not None:
+            self._sender.join()
+        try:
+            out = self._proc.stdout.read() if self._proc.stdout is not None else b""
+            rc = self._proc.wait(timeout=timeout)
+        except (OSError, subprocess.TimeoutExpired):
+            self.close()
+            return False
+        return rc == 0 and out.strip() == b"ok"
+
+    def close(self) -> None:
+        p = self._proc
+        for f in (p.stdin, p.stdout):
+            try:
+                if f is not None:
+                    f.close()
+            except OSError:
+                pass
+        if p.poll() is None:
+            p.kill()
+        p.wait()

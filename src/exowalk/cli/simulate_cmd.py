@@ -26,6 +26,8 @@ from exowalk.cli.common import (
 )
 from exowalk.control.registry import names as controller_names
 
+FIGURE_WORKER_MIN_S = 5.0  # runs this long draw Figs. 7-10 in a second process (figures_tracking.FigureWorker)
+
 
 def ground_summary(m: dict) -> str:
     """One line of the ``ground`` metrics."""
@@ -125,10 +127,14 @@ def ground_sweep(cfg, folder, controller: str = "pd", points=GROUND_SWEEP, durat
     return rows
 
 
-def write_outputs(log, folder, log_format: str, metrics: dict, figures: str | None):
-    """The log (``write_log``) and, when ``figures`` names the run, Figs. 7-10, at the same time:
-    the log in a thread (the numba formatter and the file writes release the GIL), the
-    figures from the log's columns in memory on this one. Returns the log's path."""
+def write_outputs(log, folder, log_format: str, metrics: dict, figures: str | None, worker=None):
+    """The log (``write_log``) and, when ``figures`` names the run, Figs. 7-10, at the same time.
+
+    With a ``worker`` (:class:`~exowalk.analysis.figures_tracking.FigureWorker`, started before
+    the simulation) the figures are drawn in that process while this one writes the log (and
+    here, should it fail); without, the log is written in a thread (the numba formatter and the
+    file writes release the GIL) while this thread draws them from the columns in memory.
+    Returns the log's path."""
     import threading
 
     from exowalk.sim.log import log_columns, write_log
@@ -137,6 +143,14 @@ def write_outputs(log, folder, log_format: str, metrics: dict, figures: str | No
         return write_log(log, folder, fmt=log_format, metrics=metrics)[0]
     from exowalk.analysis.figures_tracking import TRACKING_COLUMNS, tracking_sections
 
+    cols = log_columns(log)
+    data = {c: cols[c] for c in TRACKING_COLUMNS}
+    if worker is not None:
+        worker.send(folder, figures, data, metrics)
+        path = write_log(log, folder, fmt=log_format, metrics=metrics)[0]
+        if not worker.wait():
+            tracking_sections(folder, figures, data=data, metrics=metrics)
+        return path
     result: dict = {}
 
     def writer() -> None:
@@ -148,8 +162,7 @@ def write_outputs(log, folder, log_format: str, metrics: dict, figures: str | No
     th = threading.Thread(target=writer, name="exowalk-log-writer")
     th.start()
     try:
-        cols = log_columns(log)
-        tracking_sections(folder, figures, data={c: cols[c] for c in TRACKING_COLUMNS}, metrics=metrics)
+        tracking_sections(folder, figures, data=data, metrics=metrics)
     finally:
         th.join()
     if "error" in result:
@@ -191,9 +204,18 @@ def simulate(
         plan = plan_gait(cfg)
         traj = plan.trajectory
         ctrl = make_controller(controller, cfg, traj)
-    log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True, plan=plan, cache=plan is None)
-    m = log.metrics()
-    log_file = write_outputs(log, folder, log_format, m, controller if figures else None)
+    worker = None
+    if figures and (cfg.gait.duration if duration is None else duration) >= FIGURE_WORKER_MIN_S:
+        from exowalk.analysis.figures_tracking import FigureWorker
+
+        worker = FigureWorker()  # imports matplotlib while the loop runs
+    try:
+        log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True, plan=plan, cache=plan is None)
+        m = log.metrics()
+        log_file = write_outputs(log, folder, log_format, m, controller if figures else None, worker)
+    finally:
+        if worker is not None:
+            worker.close()
     if figures and log.ground is not None:
         from exowalk.analysis.figures_ground import ground_figures
 
