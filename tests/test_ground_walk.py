@@ -1,0 +1,58 @@
+"""The plan is walkable on the ground (issue 9): with an ideal servo (stiff PD, no torque
+limit) each swing foot touches down at the planned time and place, and the walk does not
+fall; with eq. 13's zero landing speed it touches down early and short (the root cause the
+landing of planning/ankle.py removes)."""
+
+import numpy as np
+import pytest
+
+from exowalk.config import config_from_dict
+from exowalk.control.registry import make_controller
+from exowalk.planning import plan_gait
+from exowalk.sim.loop import simulate
+
+IDEAL = {"control": {"pd": {"K_cp": [3000.0] * 6, "K_cd": [30.0] * 6}},
+         "plant": {"condition": "ground", "drive": {"torque_limit": [9000.0] * 6}}}
+
+
+def _walk(extra_gait: dict, seconds: float):
+    d = {**IDEAL, "gait": extra_gait}
+    cfg = config_from_dict(d)
+    plan = plan_gait(cfg)
+    log = simulate(cfg, make_controller("pd", cfg, plan.trajectory), plan.trajectory, duration=seconds, plan=plan)
+    return plan, log
+
+
+def touchdowns(plan, log):
+    """(time error [s], x error [mm]) of each swing's first loaded contact (> 20 N, searched
+    from 0.6 s before the planned touch-down) against the planned swing end and footstep."""
+    t, pc = log.t, log.plant_columns
+    out = []
+    for st in plan.meta["footsteps"]:
+        side = st["swing_side"][0]
+        if st["swing_end"] + 0.3 > t[-1]:
+            break
+        f = pc[f"grf_{side}_z"]
+        on = np.nonzero((t > st["swing_end"] - 0.6) & (f > 20.0))[0]
+        i = int(on[0])
+        out.append((t[i] - st["swing_end"], 1e3 * (pc[f"sole_{side}_x"][i] - st["swing_to_x"])))
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_ideal_servo_lands_on_time_and_walks():
+    plan, log = _walk({}, 20.0)
+    g = log.ground_metrics()
+    assert not g["fell"], g["fall_reason"]
+    td = touchdowns(plan, log)
+    assert len(td) >= 6
+    assert np.abs(td[:, 0]).max() < 0.1  # s: contact within 0.1 s of the planned touch-down
+    assert np.abs(td[:, 1]).max() < 25.0  # mm: and within 25 mm of the footstep
+    assert g["foot_slip_mm"] < 10.0
+
+
+@pytest.mark.slow
+def test_zero_landing_speed_touches_down_early():
+    plan, log = _walk({"landing_speed": 0.0}, 6.0)
+    td = touchdowns(plan, log)
+    assert td[0, 0] < -0.15  # the first touch-down comes tenths of a second early
