@@ -15,9 +15,9 @@ import os
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from exowalk.analysis.report import Figure, Section
+from exowalk.io.tables import log_path, read_log
 from exowalk.joints import JOINT_LONG_NAMES, JOINTS
 
 LEFT = ("lhp", "lkp", "lhr")
@@ -49,9 +49,22 @@ def _three_panel(t, series: dict[str, np.ndarray], ylabel: str, title: str, path
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    # fixed margins (in inches, so any number of panels fits): tight_layout was a third of the time
+    h = fig.get_figheight()
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.5 / h, top=1 - 0.55 / h, hspace=0.45)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def log_column_names(folder: Path) -> list[str]:
+    """The columns of the folder's log (the CSV header, or the Parquet schema), without reading it."""
+    p = log_path(folder)
+    if p.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        return list(pq.read_schema(p).names)
+    with open(p) as f:
+        return f.readline().rstrip("\r\n").split(",")
 
 
 def _panel_label(k: int, j: str, sym: str) -> str:
@@ -65,10 +78,12 @@ def learning_sections(out_dir: str | Path, label: str | None = None,
     Returns no section when the log has no ``phi_<j>`` columns (not an ARC run)."""
     out = Path(out_dir)
     rel = Path(report_dir) if report_dir is not None else out
-    df = pd.read_csv(out / "log.csv")
+    have = set(log_column_names(out))
     name = label or "arc"
-    if not all(f"phi_{j}" in df for j in JOINTS):
+    if not all(f"phi_{j}" in have for j in JOINTS):
         return []
+    wanted = ["t"] + [f"{c}_{j}" for c in ("tau2", "phi", "qhat2", "beta_norm") for j in JOINTS]
+    df = read_log(out, [c for c in wanted if c in have])  # only the columns drawn
     t = df["t"].to_numpy()
     figs: list[Figure] = []
     partial = "partial" in name
@@ -115,7 +130,8 @@ def learning_sections(out_dir: str | Path, label: str | None = None,
             ax.legend(ncol=6, fontsize=7, loc="upper left")
         axes[-1].set_xlabel("t [s]")
         fig.suptitle(f"{name}: disturbance observer and RBF network", fontsize=11)
-        fig.tight_layout()
+        h = fig.get_figheight()
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.5 / h, top=1 - 0.45 / h, hspace=0.12)
         fname = f"observer_rbf_{name}.png"
         fig.savefig(out / fname, dpi=110)
         plt.close(fig)
