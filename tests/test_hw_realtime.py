@@ -169,3 +169,16 @@ def test_the_preemption_model_is_read_where_the_kernel_says_it(monkeypatch):
     monkeypatch.setattr(L, "_read", lambda p: {"/proc/sys/kernel/sched_rt_runtime_us": "-1\n",
                                                "/proc/sys/kernel/sched_rt_period_us": "1000000\n"}.get(p, ""))
     assert L.os_report()["rt_throttling"].startswith("off")
+
+
+def test_quiet_times_every_collection_while_it_holds():
+    import gc
+
+    was = gc.isenabled()
+    with L.Quiet() as q:
+        assert not gc.isenabled()
+        _ = [[i] for i in range(1000)]  # some young containers
+        gc.collect(0)
+        gc.collect(0)
+        assert q.collections == 2 and q.longest_us > 0.0
+    assert q._on_gc not in gc.callbacks and gc.isenabled() == was

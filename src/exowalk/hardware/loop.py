@@ -375,6 +375,8 @@ class RealtimeLoop:
             "overrun_policy": self.cfg.overrun_policy,
             "log_rows_dropped": self.log.dropped,
             "gc_young_collections": self.quiet.young_collections,
+            "gc_collections": self.quiet.collections,
+            "gc_longest_us": round(self.quiet.longest_us, 1),
             "realtime": self.rt_report,
             "os": self.os_info,
             "stalls": self.stall_summary,

@@ -25,6 +25,8 @@ collector (a generation-2 collection walks every container object: milliseconds)
 GIL switch interval (``sys.setswitchinterval``) to ``switch_interval``. The loop calls
 :meth:`Quiet.collect_young` in its idle time, so that cyclic garbage made during a long run
 (exceptions, events) is still reclaimed, a generation-0 collection at a time (microseconds).
+Every collection while it holds is timed through ``gc.callbacks`` (``collections``,
+``longest_us``: timing.json ``gc_collections``, ``gc_longest_us``).
 
 Clocks (``now_ns``, ``wait_until(deadline_ns, spin_ns)`` -> the time the wait ended): :class:`MonotonicClock` is
 ``CLOCK_MONOTONIC`` with a hybrid wait (sleep until ``spin`` before the deadline, busy-wait
@@ -283,12 +285,23 @@ class Quiet:
         self._old_switch = sys.getswitchinterval()
         self._was_enabled = gc.isenabled()
         self.young_collections = 0
+        self.collections = 0      # every collection while held still, seen by gc.callbacks
+        self.longest_us = 0.0     # ... and the longest of them
+        self._gc_t0 = 0
+
+    def _on_gc(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._gc_t0 = time.perf_counter_ns()
+        else:
+            self.collections += 1
+            self.longest_us = max(self.longest_us, (time.perf_counter_ns() - self._gc_t0) * 1e-3)
 
     def __enter__(self) -> "Quiet":
         gc.collect()
         gc.freeze()  # everything alive now is left alone by every later collection
         gc.disable()
         sys.setswitchinterval(self.switch_interval)
+        gc.callbacks.append(self._on_gc)
         return self
 
     def collect_young(self) -> None:
@@ -298,6 +311,8 @@ class Quiet:
             self.young_collections += 1
 
     def __exit__(self, *exc) -> None:
+        if self._on_gc in gc.callbacks:
+            gc.callbacks.remove(self._on_gc)
         sys.setswitchinterval(self._old_switch)
         gc.unfreeze()
         if self._was_enabled:

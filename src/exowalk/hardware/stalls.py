@@ -2,12 +2,18 @@
 
 The kernel keeps, per thread, ``/proc/thread-self/schedstat``: the time it has *run* and the
 time it has *waited* runnable on a run queue (``run_delay``), in ns. :class:`StallAccount` reads
-that small file before each wait (one ``pread``, a few µs) and, for a cycle that starts more
-than ``threshold`` late, once more after the wait. Over the window from that read to the
-cycle's start (the wait, ``window_us``) the late cycle's time splits into
+that small file right before the wait (one ``pread``, a few µs) and, for a cycle that starts
+more than ``threshold`` late, once more after it. The window from that read to the cycle's
+start (``window_us``) holds nothing of the loop's own but the sleep and the spin that end at
+the deadline (the collector, the log and every chore run before it); its time splits into
 
-- ``ran_us``      the loop ran: its own work or spin (in-process: the collector, page faults,
-                  a chore in the slack);
+- ``ran_us``      the loop was the CPU's current thread: its spin (``spin``, 200 µs), and
+                  whatever the CPU did meanwhile in its name: on the kernels this was written
+                  on interrupts and softirqs are charged to the thread they interrupt (no
+                  ``CONFIG_IRQ_TIME_ACCOUNTING``), and so is a vCPU's time in the host that is
+                  not booked as steal. ``ran_us`` beyond the spin is thus taken *from* the loop,
+                  not spent by it. (The counter of a running thread is brought up to date at
+                  its ticks and switches: ±1 tick, 4 ms at HZ = 250, on a thread that spins.)
 - ``waited_us``   runnable, not run: something the guest kernel ran instead (a task of higher
                   or equal FIFO priority on its CPU, the RT bandwidth limit, a task inside a
                   non-preemptible kernel section, or the vCPU taken between wake-up and switch);
@@ -15,10 +21,6 @@ cycle's start (the wait, ``window_us``) the late cycle's time splits into
                   deadline (the timer's wake-up came late), or the vCPU held by the host while
                   the loop ran (steal is left out of a thread's run time); on a quiet CPU both
                   are the CPU itself not running.
-
-The kernels this was written on charge interrupt and softirq time to the thread they
-interrupt (no ``CONFIG_IRQ_TIME_ACCOUNTING``): ``ran_us`` includes the interrupts served while
-the loop was on its CPU, spinning or computing.
 
 ``kind`` names the largest part (``ran``, ``waited``, ``asleep``). The host's share is seen
 from inside as *steal* time (``/proc/stat``, per CPU, booked at the next tick, in 10 ms
