@@ -31,14 +31,15 @@ def tune_table(bundle) -> tuple[list[str], list[list[str]], list[str]]:
     d = bundle.design
     head = ["joint", "M_d [kg m^2]", "f_n [Hz]", "zeta", "K [N m s/rad]", "K Lambda [N m/rad]",
             "Gamma", "|phi| [N m]", "Q cut [Hz]", "lead [ms]", "learn margin", "f_o [Hz]", "K_d",
-            "Routh", "tau(e_b) [N m]", "noise [N m]", "RBF fit [N m]"]
+            "settle [s]", "Routh", "tau(e_b) [N m]", "noise [N m]", "RBF fit [N m]"]
     rows, failed = [], []
     for i, j in enumerate(JOINTS):
         rows.append([
             j, f"{d.m_min[i]:.3f}-{d.m_max[i]:.3f}", f"{d.omega_n[i] / (2 * math.pi):.2f}", f"{d.zeta:.2f}",
             f"{d.K[i]:.2f}", f"{d.K[i] * d.Lambda[i]:.1f}", f"{d.Gamma[i]:.1f}", f"{d.phi_bound[i]:.1f}",
             f"{d.q_cutoff_hz[i]:.2f}", f"{1e3 * d.lead_s[i]:.0f}", f"{d.learn_margin[i]:.3f}",
-            f"{d.omega_o[i] / (2 * math.pi):.2f}", f"{d.K_d[i]:.3f}", f"{d.routh_margin[i]:.2f}",
+            f"{d.omega_o[i] / (2 * math.pi):.2f}", f"{d.K_d[i]:.3f}", f"{d.settle_s[i]:.2f}",
+            f"{d.routh_margin[i]:.2f}",
             f"{d.torque_at_budget[i]:.1f}/{d.torque_limit[i]:.1f}", f"{d.noise_torque[i]:.3f}",
             f"{bundle.rbf_fit_rms[i]:.3f}",
         ])
