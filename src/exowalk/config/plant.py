@@ -213,7 +213,9 @@ class CrutchConfig(StrictModel):
 
     Defaults (``None``) follow a rule stated in docs/interpretation.md ("Walking on the
     ground"): the spring carries ``load_at_fall`` of the total weight W when the pelvis is
-    ``fall_distance`` off its plan, K = load_at_fall W / fall_distance; damping critical for
+    ``fall_distance`` off its plan, K = load_at_fall W / fall_distance (0.75: the softest of
+    0.25, 0.5, 0.75, 1 with which the default controller, the model-designed ARC, walks the
+    default 50 s on the real drives without falling, seeds 0-2, no constant support); damping critical for
     the total mass, D = 2 sqrt(K m); the rotational spring is the same spring at the
     shoulders, L above the hips (where the crutches' forces enter through the arms),
     K_r = K L^2, D_r = D L^2.
@@ -224,7 +226,8 @@ class CrutchConfig(StrictModel):
     rot_stiffness: NonNegativeFloat | None = Field(None, description="rotational stiffness [N m/rad]; default K L^2")
     rot_damping: NonNegativeFloat | None = Field(None, description="rotational damping [N m s/rad]; default D L^2")
     load_at_fall: float = Field(
-        0.25, gt=0.0, le=1.0, description="share of the weight the spring carries at the fall distance"
+        0.75, gt=0.0, le=1.0, description="share of the weight the spring carries at the fall distance "
+        "(default: the softest that lets the default ARC walk 50 s, docs/interpretation.md)"
     )
     weight_support: float = Field(
         0.0, ge=0.0, le=1.0, description="constant body-weight support share (upward force / total weight)"
