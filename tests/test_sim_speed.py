@@ -219,3 +219,24 @@ def test_figure_worker_closed_before_a_job_leaves_nothing(tmp_path):
     worker = FigureWorker()
     worker.close()  # as after an error in the loop
     assert worker._proc.returncode is not None
+
+
+def test_a_failing_figure_worker_says_so(tmp_path):
+    from exowalk.analysis.figures_tracking import TRACKING_COLUMNS, FigureWorker
+
+    worker = FigureWorker()
+    try:
+        data = {c: np.zeros(10) for c in TRACKING_COLUMNS}
+        worker.send(tmp_path / "no" / "such" / "folder", "x", data, {"controller": "x", "joints": {}})
+        assert not worker.wait()  # the caller draws the figures itself then
+    finally:
+        worker.close()
+
+
+def test_cli_simulate_with_the_figure_process(tmp_path):
+    """A run of 5 s draws Figs. 7-10 in the second process: all four PNGs are there."""
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "--controller", "pd", "--duration", "5", "--out", str(tmp_path)])
+    assert e.value.code == 0
+    for num in (7, 8, 9, 10):
+        assert (tmp_path / f"fig{num}_pd.png").stat().st_size > 10_000

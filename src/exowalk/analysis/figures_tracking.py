@@ -210,8 +210,9 @@ class FigureWorker:
         import sys
 
         env = dict(os.environ)
-        root = str(Path(__file__).resolve().parents[2])  # the folder holding this exowalk package
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        root = Path(__file__).resolve().parents[2]  # the folder holding this exowalk package
+        if root.name not in ("site-packages", "dist-packages"):  # a source tree: the child imports this one
+            env["PYTHONPATH"] = str(root) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         env.setdefault("MPLBACKEND", "Agg")
         self._proc = subprocess.Popen(
             [sys.executable, "-c", "from exowalk.analysis.figures_tracking import serve; serve()"],
@@ -242,9 +243,9 @@ class FigureWorker:
         if self._sender is not None:
             self._sender.join()
         try:
+            rc = self._proc.wait(timeout=timeout)  # its only output is "ok": no pipe fills up before
             out = self._proc.stdout.read() if self._proc.stdout is not None else b""
-            rc = self._proc.wait(timeout=timeout)
-        except (OSError, subprocess.TimeoutExpired):
+        except (OSError, ValueError, subprocess.TimeoutExpired):
             self.close()
             return False
         return rc == 0 and out.strip() == b"ok"

@@ -213,7 +213,10 @@ def simulate(
     if figures and (cfg.gait.duration if duration is None else duration) >= FIGURE_WORKER_MIN_S:
         from exowalk.analysis.figures_tracking import FigureWorker
 
-        worker = FigureWorker()  # imports matplotlib while the loop runs
+        try:
+            worker = FigureWorker()  # imports matplotlib while the loop runs
+        except OSError:  # no interpreter to start: the figures are drawn here
+            worker = None
     try:
         log = run(cfg, ctrl, traj, duration=duration, seed=seed, progress=True, plan=plan, cache=plan is None)
         m = log.metrics()
