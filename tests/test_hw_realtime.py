@@ -17,7 +17,7 @@ from exowalk.control.pd import PDController
 from exowalk.hardware.bus import MockBus
 from exowalk.hardware.loop import RealtimeLoop
 from exowalk.hardware.realtime import VirtualClock, cpu_lock, cpu_unlock
-from exowalk.hardware.stalls import STEAL_AFTER, StallAccount
+from exowalk.hardware.stalls import KEEP, STEAL_AFTER, StallAccount
 from synthetic import synthetic_trajectory
 
 
@@ -123,7 +123,8 @@ def test_a_wall_clock_run_accounts_its_thread(tmp_path):
     st = tm["stalls"]
     assert set(st["loop_thread"]) == {"voluntary_switches", "involuntary_switches", "major_faults", "minor_faults"}
     assert all(v >= 0 for v in st["loop_thread"].values())
-    assert st["late_cycles"] == len(st["late"]) or len(st["late"]) == 200
+    if os.path.exists("/proc/thread-self/schedstat"):  # every late cycle kept, up to KEEP
+        assert len(st["late"]) == min(st["late_cycles"], KEEP)
     for rec in st["late"]:  # whatever the machine did: three non-negative parts, the largest named
         parts = {k: rec[f"{k}_us"] for k in ("ran", "waited", "asleep")}
         assert min(parts.values()) >= 0.0 and rec["kind"] == max(parts, key=parts.__getitem__)
