@@ -81,3 +81,18 @@ def test_suspended_plan_does_not_press(ground):
     ha = p.meta["geometry"]["ankle_height"]
     assert np.asarray(p.signals["lankle_z"]).min() >= ha - 1e-12
     assert np.asarray(ground.signals["lankle_z"]).min() < ha - 1e-3
+
+
+def test_a_gait_too_fast_to_land_at_speed_lands_slower():
+    """The landing speed is in m/s, so retiming does not slow it: a fast start that cannot be
+    made feasible with it lands at half the speed, noted in plan.json, within the drive."""
+    from exowalk.model.drive import drive_params
+
+    cfg = config_from_dict({**GROUND, "gait": {
+        "stretch": 1.8, "duration": 45.0, "step": {"T_S": 1.12, "L_S": 0.62, "h_f": 0.059},
+        "initial_step": {"T_S": 0.56, "L_S": 0.31, "h_f": 0.059}}})
+    p = plan_gait(cfg)
+    notes = p.meta["drive_limits"]["retimed"]
+    assert notes[0]["parameter"] == "gait.landing_speed" and notes[0]["from"] == landing_speed(cfg)
+    assert p.meta["landing"]["speed_mps"] == notes[0]["to"] == 0.5 * notes[0]["from"]
+    assert np.abs(p.trajectory.dq).max() <= drive_params(cfg.plant.drive).speed_limit * (1 + 1e-9)

@@ -238,7 +238,10 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
         "with the wearer's head-arms-trunk, soles 0.275 x 0.125 m, passive ankles, the crutches as a "
         "spring-damper wrench between the pelvis and its planned pose. The joint controllers track the "
         "planned joint angles; the crutch load measures how much balance help the gait needs. "
-        "See docs/interpretation.md, \"Walking on the ground\".",
+        "By default the swing ankle reaches the floor at 0.3 m/s and presses below it at the planned "
+        "touch-down (gait.landing_speed), the ankles hold the sole level (ankle_rest = foot_flat) and the "
+        "crutch spring carries 75 % of the weight at the fall distance (load_at_fall: the softest with which "
+        "the model-designed ARC walks 50 s). See docs/interpretation.md, \"Walking on the ground\".",
         *(note or []),
     ]
     tables = [Table("Issue 9's targets on the ground (default config)", header, target_rows(runs))]

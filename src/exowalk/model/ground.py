@@ -9,10 +9,11 @@ into the walking one without a number of its own for the legs:
 - each shank's ``wearer foot`` and ``exo foot`` parts move to a foot link behind two passive
   ankle joints at the ankle site: pitch (``*ap``, + = dorsiflexion, axis -y) then roll
   (``*ar``, the hip roll's axis; + = the foot's sole turned like the hip's abduction), each a
-  spring-damper about neutral (docs/interpretation.md, "Walking on the ground": Riener &
-  Edrich 1999 for the pitch stiffness, the foot critically damped for the damping), or, with
-  ``plant.ground.ankle_rest = "foot_flat"``, about the angle that keeps the sole level for the
-  reference posture (the plant applies that spring; the model's joints then carry the damping only). The roll
+  spring-damper (docs/interpretation.md, "Walking on the ground": Riener & Edrich 1999 for the
+  pitch stiffness, the foot critically damped for the damping) about the angle that keeps the
+  sole level for the reference posture (``plant.ground.ankle_rest = "foot_flat"``, the default:
+  the plant applies that spring and the damper's moving-rest part, the model's joints carry the
+  damping), or about neutral (``"neutral"``: the model's own springs). The roll
   joint stands for the wearer's subtalar joint and the exoskeleton's cuff and sole compliance:
   without it a rigid sole under a rolled leg stands on one edge;
 - the sole is a contact box ``body.foot_length x body.foot_width`` (0.275 x 0.125 m) of

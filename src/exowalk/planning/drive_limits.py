@@ -317,14 +317,20 @@ def _slow_start(cfg, plan_fn, vlim, notes, scale=None, p=None):
     return c, pp
 
 
-def _slow_cycle(cfg, plan_fn, vlim, notes, p=None):
+CYCLE_MARGIN = 1e-3  # in the correction's rounds a cycle is slowed this much more than the closed form says
+
+
+def _slow_cycle(cfg, plan_fn, vlim, notes, p=None, margin=0.0):
+    """Step 1: ``gait.stretch`` by the closed form (all speeds scale with 1/k); ``margin``: the
+    relative excess asked in the correction's rounds, where the pelvis offset depends on the
+    stretch too and the closed form falls a hair short."""
     p = plan_fn(cfg) if p is None else p
     over = _over(p, vlim, p.periodic_start, math.inf)
     if over is None:
         return cfg, p
     v, t, j = over
     k0 = cfg.gait.stretch
-    k = _stretch_for(cfg, v / vlim)
+    k = _stretch_for(cfg, v / vlim * (1.0 + margin))
     if not k < 1e3:  # pragma: no cover
         raise ExowalkError("gait.stretch", _fmt(j, v, t, vlim))
     cfg = _with(cfg, stretch=k)
@@ -358,20 +364,31 @@ def _retimed(key: str, vlim: float, correct: bool, plan_literal):
         p = plan_fn(cfg)
         for _ in range(ROUNDS):
             before = len(notes)
-            cfg, p = _slow_cycle(cfg, plan_fn, vlim, notes, p)
+            cfg, p = _slow_cycle(cfg, plan_fn, vlim, notes, p, margin=CYCLE_MARGIN)
             cfg, p = _slow_start(cfg, plan_fn, vlim, notes, scale=1.0, p=p)
             if len(notes) == before:
                 break
     return json.dumps(cfg.gait.model_dump(mode="json")), json.dumps(notes)
 
 
+def _with_landing(cfg: ExowalkConfig, v: float) -> ExowalkConfig:
+    from exowalk.config import config_from_dict
+
+    full = cfg.model_dump(mode="json")
+    full["gait"]["landing_speed"] = float(v)
+    return config_from_dict(full)
+
+
 def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     """:func:`~exowalk.planning.gait.plan_gait`: the plan, checked (and retimed) against the drive.
 
     ``plan_literal`` is :func:`exowalk.planning.gait.plan_literal`, passed in by ``plan_gait``
-    (this module does not import ``gait``: no import circle)."""
+    (this module imports ``gait`` only here, for ``landing_speed``: no import circle).
+    A plan that cannot be made feasible with its landing speed lands slower (halved, twice,
+    then 0), noted in ``retimed``."""
     from exowalk.config import config_from_dict
     from exowalk.model.drive import drive_params
+    from exowalk.planning.gait import landing_speed  # here: gait imports this module
 
     correct = correction_wanted(cfg)
     wm = walking_model_for(cfg)
@@ -381,13 +398,38 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     notes: list = []
     run = cfg
     if enforce:
-        gj, nj = _retimed(plan_key(cfg), vlim, correct, plan_literal)
-        notes = json.loads(nj)
-        if notes:
-            full = cfg.model_dump(mode="json")
-            full["gait"] = json.loads(gj)
-            run = config_from_dict(full)
-    plan = plan_literal(run, tile, wm, correct)
+        # the landing (planning/ankle.py) is in m/s, so no retiming slows it: where the walk
+        # cannot be made feasible with it, land slower (halved, twice, then eq. 13's zero)
+        v0 = landing_speed(cfg)
+        tries = [v0, 0.5 * v0, 0.25 * v0, 0.0] if v0 > 0.0 else [0.0]
+        why = ""
+        for i, v in enumerate(tries):
+            cv = cfg if i == 0 else _with_landing(cfg, v)
+            last = i == len(tries) - 1
+            try:
+                gj, nj = _retimed(plan_key(cv), vlim, correct, plan_literal)
+                notes = json.loads(nj)
+                trial = cv
+                if notes:
+                    full = cv.model_dump(mode="json")
+                    full["gait"] = json.loads(gj)
+                    trial = config_from_dict(full)
+                plan = plan_literal(trial, tile, wm, correct)
+                if not last and speed_peaks(plan)[0].max() > vlim * (1 + 1e-9):
+                    raise ExowalkError("plant.drive", "the retimed plan is still too fast")
+            except ExowalkError as err:
+                if last:
+                    raise
+                why = err.problem
+                continue
+            if v < v0:
+                notes.insert(0, {"parameter": "gait.landing_speed", "from": v0, "to": v, "reason": why,
+                                 "text": f"retimed: gait.landing_speed {v0:g} -> {v:g} m/s: at {tries[i - 1]:g} "
+                                         f"m/s {why}"})
+            run = trial
+            break
+    else:
+        plan = plan_literal(run, tile, wm, correct)
     ground = condition(cfg) == "ground"
     torques = torque_check(run, wm, plan) if (ground and wm is not None) else None
     peaks, times = speed_peaks(plan)
