@@ -69,8 +69,9 @@ def test_a_hit_returns_the_arrays_of_the_computation(cache, traj):
     for a, b in ((t1.q, traj.q), (t2.q, traj.q), (t2.ddq, traj.ddq), (t2.t, traj.t)):
         assert np.array_equal(a, b)
     assert (t2.period, t2.periodic_start) == (traj.period, traj.periodic_start)
-    for name in ("rows", "flags", "scalars", "lead", "taps", "centres", "norm", "beta0", "md_coef"):
-        assert np.array_equal(getattr(c2.params, name), getattr(c0.params, name)), name
+    assert type(c2) is type(c0) and set(vars(c2)) == set(vars(c0)) and c2.name == c0.name
+    for name, value in vars(c0.params).items():  # every parameter array, whatever the layout grows to
+        assert np.array_equal(getattr(c2.params, name), value), name
     d1 = prepare.disturbances(CFG, traj.period, 1e-3, 2600, 3)
     d2 = prepare.disturbances(CFG, traj.period, 1e-3, 2600, 3)
     assert all(np.array_equal(a, b) for a, b in zip(d1, d2))

@@ -12,8 +12,8 @@ A controller whose ``signals()`` returns the same dict of views into one array e
 (the ARCs: rows of their state's signal array) is logged with one copy of that array per
 tick (``signal_block``), the same values as copying the entries one by one; any other is
 read entry by entry every tick. Per tick the loop crosses into compiled code five times:
-``tick_in`` (reference row in, state row out), the controller's ``step``, the plant's
-``apply`` (saturation), ``tick_out`` (torques and signal block out) and ``advance`` (MuJoCo).
+``_tick_in`` (reference row in, state row out), the controller's ``step``, the plant's
+``apply`` (saturation), ``_tick_out`` (torques and signal block out) and ``advance`` (MuJoCo).
 
 On the ground (``plant.condition = "ground"``) the plant is a
 :class:`~exowalk.sim.ground.GroundPlant` held by crutches at the plan's pelvis path; its
