@@ -34,7 +34,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from exowalk.config import StepConfig
+from exowalk.config import ExowalkConfig, StepConfig
 from exowalk.planning.footsteps import LEFT, RIGHT, Footsteps
 
 
@@ -77,6 +77,16 @@ def swing_shape(step: StepConfig, duration: float, landing_speed: float = 0.0, p
     v, pr = (float(landing_speed), float(press)) if landing_speed > 0.0 and press > 0.0 else (0.0, 0.0)
     return _swing_shape(float(step.T_S), float(step.t_X), float(step.t_Z), float(step.h_f),
                         float(duration), v, pr)
+
+
+def landing_speed(cfg: ExowalkConfig) -> float:
+    """``gait.landing_speed`` [m/s, stretched], resolved: LANDING_SPEED on the ground, 0 suspended."""
+    from exowalk.config.gait import LANDING_SPEED
+
+    v = cfg.gait.landing_speed
+    if v is None:
+        return LANDING_SPEED if getattr(cfg.plant, "condition", "suspended") == "ground" else 0.0
+    return float(v)
 
 
 def _press_coef(v: float, a0: float, j0: float, T: float) -> tuple[float, ...]:

@@ -383,12 +383,12 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     """:func:`~exowalk.planning.gait.plan_gait`: the plan, checked (and retimed) against the drive.
 
     ``plan_literal`` is :func:`exowalk.planning.gait.plan_literal`, passed in by ``plan_gait``
-    (this module imports ``gait`` only here, for ``landing_speed``: no import circle).
+    (this module does not import ``gait``: no import circle).
     A plan that cannot be made feasible with its landing speed lands slower (halved, twice,
     then 0), noted in ``retimed``."""
     from exowalk.config import config_from_dict
     from exowalk.model.drive import drive_params
-    from exowalk.planning.gait import landing_speed  # here: gait imports this module
+    from exowalk.planning.ankle import landing_speed  # here: gait imports this module
 
     correct = correction_wanted(cfg)
     wm = walking_model_for(cfg)

@@ -27,7 +27,7 @@ from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS
 from exowalk.planning import ik, lipm
-from exowalk.planning.ankle import SwingShape, ankle_trajectories, swing_shape
+from exowalk.planning.ankle import SwingShape, ankle_trajectories, landing_speed, swing_shape
 from exowalk.planning.dcm import DCMReference, build_reference, desired_dcm, raw_reference
 from exowalk.planning.footsteps import DOUBLE, Footsteps, plan_footsteps
 from exowalk.planning.pelvis import pelvis_height
@@ -92,16 +92,6 @@ class GaitPlan:
 
     def xyz(self, name: str) -> np.ndarray:
         return np.stack([self.signals[name + s] for s in ("_x", "_y", "_z")], axis=1)
-
-
-def landing_speed(cfg: ExowalkConfig) -> float:
-    """``gait.landing_speed`` [m/s, stretched], resolved: LANDING_SPEED on the ground, 0 suspended."""
-    from exowalk.config.gait import LANDING_SPEED
-
-    v = cfg.gait.landing_speed
-    if v is None:
-        return LANDING_SPEED if getattr(cfg.plant, "condition", "suspended") == "ground" else 0.0
-    return float(v)
 
 
 def zmp_band_x(cfg: ExowalkConfig) -> float | None:
