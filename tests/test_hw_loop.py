@@ -331,3 +331,38 @@ def test_the_start_ramp_stretches_for_a_far_start_pose(tmp_path):
     d = read_log(tmp_path / "log.csv")
     ramp = d[d.phase != "gait"]
     assert (ramp[columns("dqd")].abs().to_numpy() <= 0.5 * v + 1e-9).all()
+
+
+@pytest.mark.parametrize("clock", ["auto", "wall"])
+def test_a_host_stall_pauses_the_sim_plant_and_trips_only_on_the_wall_clock(tmp_path, clock):
+    """A 50 ms stall of the host (beyond the 20 ms watchdog): the sim plant pauses with the loop,
+    so ``auto`` (its plant clock) rides through it with the session's time ticking one period a
+    cycle, and counts the gap; ``wall`` (real drives' rule) trips loop_watchdog."""
+    cfg = _cfg(start_ramp=0.2, timing_clock=clock)
+    cfg.hardware.max_consecutive_overruns = 5
+    cfg.hardware.safety.watchdog_periods = 20.0
+    traj, _ = reference_trajectory(cfg)
+    bus = open_backend("sim", cfg, q0=traj.q[0])
+
+    def hook(loop, k):
+        if k == 300:
+            time.sleep(0.05)
+
+    res, d, _ = _run(tmp_path, cfg, duration=0.6, bus=bus, traj=traj, hook=hook)
+    tm = res.timing
+    assert tm["wall_gap_max_ms"] >= 50.0 and tm["wall_gaps_over_watchdog"] >= 1
+    if clock == "wall":
+        assert tm["timing_clock"] == "wall" and res.trip == "loop_watchdog"
+        return
+    assert tm["timing_clock"] == "plant"
+    assert res.safety == "ok" and res.trip == "none", tm["events"]
+    assert np.allclose(d.t.to_numpy(), d.cycle.to_numpy() * cfg.hardware.period)  # no tick jumped over
+
+
+def test_the_plant_clock_needs_a_plant_that_pauses(tmp_path):
+    from exowalk.errors import ExowalkError
+
+    cfg = _cfg(timing_clock="plant")
+    with pytest.raises(ExowalkError) as e:
+        _run(tmp_path, cfg)
+    assert e.value.field == "hardware.timing_clock"

@@ -117,6 +117,11 @@ def run(
               f"wait the loop ran {s['ran_us'] / 1e3:.1f} ms, waited runnable {s['waited_us'] / 1e3:.1f} ms, "
               f"slept past the deadline {s['asleep_us'] / 1e3:.1f} ms; steal on cpu {st.get('cpu')} over the run "
               f"{steal:.0f} ms (timing.json: stalls)", file=sys.stderr)
+    if tm.get("timing_clock") == "plant" and tm.get("wall_gaps_over_watchdog"):
+        print(f"exowalk: note: the host stalled the loop {tm['wall_gaps_over_watchdog']} times beyond the watchdog's "
+              f"{cfg.hardware.safety.watchdog_periods * cfg.hardware.period * 1e3:g} ms (largest gap "
+              f"{tm['wall_gap_max_ms']:.1f} ms); the sim plant paused with it (hardware.timing_clock = plant), "
+              f"real drives would have tripped loop_watchdog", file=sys.stderr)
     if res.safety != "ok":
         raise typer.Exit(3)
 

@@ -210,6 +210,13 @@ class HardwareConfig(StrictModel):
         description="after an overrun: count it; hold the last torque for one cycle; fade out; stop (trip)",
     )
     max_consecutive_overruns: PositiveInt = Field(5, description="this many overruns in a row trip the supervisor")
+    timing_clock: Literal["auto", "wall", "plant"] = Field(
+        "auto",
+        description="the clock the loop watchdog and the overrun rules judge: wall (the host's, as real drives "
+        "see it) or plant (a backend whose plant advances only when written, `sim`: a host stall pauses the "
+        "plant, so nothing moves unseen; the stalls are still measured and reported); auto: plant for such a "
+        "backend, wall otherwise",
+    )
     start_ramp: float = Field(2.0, ge=0.0, description="ramp from the current pose onto the gait [s]")
     stop_fade: float = Field(0.5, ge=0.0, description="torque fade on stop [s]")
     hold_time: float = Field(

@@ -21,7 +21,19 @@ runs the same loop faster than real time for tests). Each cycle is the same name
    idle-time chores: keys, the stopping step of a stop just requested, a young-generation
    garbage collection when due;
 
-and at the end ``_timing`` writes timing.json. A normal stop (first SIGINT, SIGTERM, ``q``, the
+and at the end ``_timing`` writes timing.json.
+
+**Whose clock judges the timing** (``hardware.timing_clock``). The loop watchdog (the gap
+between two cycle starts) and the overrun rules (the policy, ``max_consecutive_overruns``)
+guard against joints that move while the host does not look. Real drives move on: they judge
+the host's wall clock. A backend whose plant advances only when written
+(``bus.pauses_with_loop``: the ``sim`` backend) pauses with the loop: there a stall of the host
+is a stall of the plant, nothing moves unseen, and ``auto`` judges these rules on the plant's
+clock (one period per cycle; the session's time ``t`` is ``k * period``, so the reference does
+not jump over the ticks the plant never lived). The wall-clock gaps are still measured
+(timing.json ``wall_gap_max_ms``, ``wall_gaps_over_watchdog``, ``stalls``, ``overruns``) and
+``exowalk run`` says when real drives would have tripped; ``wall`` keeps the real drives'
+rule on the ``sim`` backend (to rehearse it). A normal stop (first SIGINT, SIGTERM, ``q``, the
 end of ``duration``) goes to the session (stop into standing); a second SIGINT, SIGUSR1 or the
 space/``e`` key is an e-stop (the supervisor's). Keys are polled from the loop itself (a
 non-blocking read every 50 cycles): no thread in the loop's process can hold its GIL (the log's
@@ -42,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from exowalk.config.hardware import HardwareConfig
+from exowalk.errors import ExowalkError
 from exowalk.hardware.bus import JointBus, JointState
 from exowalk.hardware.log import CycleLog
 from exowalk.hardware.realtime import Histogram, MonotonicClock, Quiet, Realtime, VirtualClock, os_report  # noqa: F401
@@ -115,6 +128,11 @@ class RealtimeLoop:
         self.stop_reason = ""
         self._sigint_count = 0
         self._pending: list[str] = []  # stop requests from signal handlers, taken by the loop
+        pauses = bool(getattr(bus, "pauses_with_loop", False))
+        if cfg.timing_clock == "plant" and not pauses:
+            raise ExowalkError("hardware.timing_clock", f"'plant' needs a backend whose plant pauses with the "
+                               f"loop (sim); {getattr(bus, 'name', 'this bus')} moves on its own clock")
+        self.plant_clock = pauses if cfg.timing_clock == "auto" else cfg.timing_clock == "plant"
 
     @property
     def ramp_time(self) -> float:
@@ -164,6 +182,9 @@ class RealtimeLoop:
         self.k = self.grid = self.n_events = self.done_cycles = 0
         self.lateness = self.compute = 0.0
         self.overrun = False
+        self.prev_start_ns: int | None = None
+        self.wall_gap_max_ns = self.wall_gaps_over = 0
+        self.gap_limit_ns = int(cfg.safety.watchdog_periods * self.P)
         self.t_end = self.duration if self.duration is not None else math.inf
         self._old_handlers = {}
         if self.install_signals and _main_thread():
@@ -223,7 +244,14 @@ class RealtimeLoop:
         self.start_wall = time.time()
         self.c0 = time.perf_counter_ns()
         self.lateness = (self.start_ns - self.deadline) * 1e-9
-        self.t = self.grid * self.cfg.period
+        self.t = (self.k if self.plant_clock else self.grid) * self.cfg.period
+        if self.prev_start_ns is not None:
+            gap = self.start_ns - self.prev_start_ns
+            if gap > self.wall_gap_max_ns:
+                self.wall_gap_max_ns = gap
+            if gap > self.gap_limit_ns:
+                self.wall_gaps_over += 1
+        self.prev_start_ns = self.start_ns
         if stalls is not None and self.lateness > stalls.threshold:
             stalls.cycle_late(self.k, self.t, self.lateness, self.start_ns)
 
@@ -263,7 +291,11 @@ class RealtimeLoop:
         if f != 1.0:
             tau_cmd *= f
         sup = self.sup
-        self.tau = sup.step(self.k, self.t, self.start_ns * 1e-9, self.prev_overrun, self.meas, self.ref, tau_cmd)
+        if self.plant_clock:  # the plant's clock: one period per cycle, no overrun (see the module doc)
+            self.tau = sup.step(self.k, self.t, self.k * self.P * 1e-9, False, self.meas, self.ref, tau_cmd)
+        else:
+            self.tau = sup.step(self.k, self.t, self.start_ns * 1e-9, self.prev_overrun, self.meas, self.ref,
+                                tau_cmd)
         if self.judge is not None:  # fault drills (exowalk.hardware.faults): log their outcomes
             self.judge(self.k, self.t, sup, self.log.event)
         if sup.wants_quick_stop and not self.qs_sent:
@@ -315,7 +347,7 @@ class RealtimeLoop:
             self.overruns += 1
             self.consec += 1
             self.max_consec = max(self.max_consec, self.consec)
-            pol = self.cfg.overrun_policy
+            pol = "count" if self.plant_clock else self.cfg.overrun_policy
             if pol == "hold":
                 self.hold_next = True
             elif pol == "fade" and self.session.phase in (RAMP, GAIT, STOPPING, STANDING):
@@ -366,6 +398,9 @@ class RealtimeLoop:
             "controller": getattr(self.controller, "name", "?"),
             "period_s": self.cfg.period,
             "clock": "virtual" if self.clock.virtual else "monotonic",
+            "timing_clock": "plant" if self.plant_clock else "wall",
+            "wall_gap_max_ms": self.wall_gap_max_ns * 1e-6,
+            "wall_gaps_over_watchdog": self.wall_gaps_over,
             "cycles": self.k,
             "lateness_us": self.lat_h.summary_us(),
             "compute_us": self.cmp_h.summary_us(),

@@ -5,7 +5,9 @@ advances the plant by one controller period; since the loop runs on wall-clock t
 plant runs in real time. ``read`` returns the plant's measured state (encoder-quantised if
 ``plant.drive.quantize``). The plant's period is ``1 / control.rate_hz``; it must equal
 ``hardware.period``. A skipped loop tick is not simulated: the plant then lags wall time by
-that tick (the loop counts them as ``skipped_ticks``).
+that tick (the loop counts them as ``skipped_ticks``). Because the plant pauses with the loop
+(``pauses_with_loop``), ``hardware.timing_clock = "auto"`` judges the loop watchdog and the
+overrun rules on the plant's clock here (see :mod:`~exowalk.hardware.loop`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from exowalk.joints import N_JOINTS
 
 class SimBus:
     name = "sim"
+    pauses_with_loop = True  # the plant advances only on write: a stall of the loop is a stall of the plant
 
     def __init__(self, cfg: ExowalkConfig, q0: np.ndarray | None = None, horizon: float | None = None):
         from exowalk.sim.plant import MujocoPlant
