@@ -304,3 +304,28 @@ def test_pelvis_path_continues_the_plan_by_whole_strides():
     assert P[1, 0] - P[0, 0] == pytest.approx(stride, abs=1e-9)
     assert P[2, 0] - P[1, 0] == pytest.approx(stride, abs=1e-9)
     assert np.allclose(P[1:, 1:], P[0, 1:]) and np.allclose(V[1:], V[0])
+
+
+def _metrics(folder, fell: bool, rmse: float):
+    import json
+
+    from exowalk.joints import JOINTS
+
+    folder.mkdir()
+    g = {"fell": fell, "fall_time_s": 6.8 if fell else None, "fall_reason": "pelvis off", "crutch_load_mean_bw": 0.1,
+         "crutch_load_peak_bw": 0.2, "cop_inside_share": 0.99, "at_limit_share": 0.0, "peak_speed_rad_s": {},
+         "speed_limit_rad_s": None, "cop_vs_zmp_rms_mm": None, "cop_vs_mbzmp_rms_mm": None, "foot_slip_mm": None}
+    (folder / "metrics.json").write_text(json.dumps({"ground": g, "joints": {j: {"rmse_deg": rmse} for j in JOINTS}}))
+    return folder
+
+
+@pytest.mark.parametrize("pd_fell", [False, True])
+def test_the_learning_ratio_is_judged_only_when_both_walks_last(tmp_path, pd_fell):
+    from exowalk.analysis.figures_ground import target_rows
+
+    runs = {"pd": _metrics(tmp_path / "pd", pd_fell, 9.0), "arc": _metrics(tmp_path / "arc", False, 2.0)}
+    row = next(r for r in target_rows(runs) if "1/3 of PD" in r[0])
+    if pd_fell:  # RMSE until a fall at 6.8 s against a 50 s walk: no ratio
+        assert "not judged" in row[2] and "until the fall" in row[1]
+    else:
+        assert "0.22 x PD (met)" in row[2]

@@ -188,10 +188,15 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
     if "pd" in ms:
         pd_rmse = np.mean([ms["pd"]["joints"][j]["rmse_deg"] for j in PITCH])
         cells = []
+        pd_fell = bool(ms["pd"]["ground"]["fell"])
         for n in names:
             r = np.mean([ms[n]["joints"][j]["rmse_deg"] for j in PITCH])
-            cells.append(f"{r:.2f} deg" if n == "pd" else
-                         f"{r:.2f} deg = {r / pd_rmse:.2f} x PD ({verdict(r / pd_rmse <= TARGETS['ratio'])})")
+            if n == "pd":
+                cells.append(f"{r:.2f} deg" + (" (until the fall)" if pd_fell else ""))
+            elif pd_fell or ms[n]["ground"]["fell"]:  # RMSEs over different spans are no ratio
+                cells.append(f"{r:.2f} deg (not judged: a walk fell, the spans differ)")
+            else:
+                cells.append(f"{r:.2f} deg = {r / pd_rmse:.2f} x PD ({verdict(r / pd_rmse <= TARGETS['ratio'])})")
         rows.append(["mean RMSE of the pitch joints; learning <= 1/3 of PD", *cells])
     for key, label in (("cop_vs_zmp_rms_mm", "CoP vs planned ZMP, RMS [mm]"),
                        ("cop_vs_mbzmp_rms_mm", "CoP vs the plan's multibody ZMP, RMS [mm]"),
