@@ -300,8 +300,11 @@ def test_a_controller_that_raises_is_a_safety_trip_not_a_crash(tmp_path):
     assert not bus.enabled and np.isfinite(bus.last_command).all()
 
 
-def test_realtime_says_what_was_not_permitted(monkeypatch):
+def test_realtime_says_what_was_not_permitted(monkeypatch, tmp_path):
     import exowalk.hardware.realtime as L
+
+    # a CPU lock of its own: a real-time loop running elsewhere on the machine holds the shared one
+    monkeypatch.setattr(L, "LOCK_DIRS", (str(tmp_path),))
 
     def deny(*a, **k):
         raise PermissionError(1, "Operation not permitted")
