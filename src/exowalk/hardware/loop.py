@@ -133,6 +133,7 @@ class RealtimeLoop:
             raise ExowalkError("hardware.timing_clock", f"'plant' needs a backend whose plant pauses with the "
                                f"loop (sim); {getattr(bus, 'name', 'this bus')} moves on its own clock")
         self.plant_clock = pauses if cfg.timing_clock == "auto" else cfg.timing_clock == "plant"
+        self.policy = "count" if self.plant_clock else cfg.overrun_policy  # what an overrun does
 
     @property
     def ramp_time(self) -> float:
@@ -291,11 +292,10 @@ class RealtimeLoop:
         if f != 1.0:
             tau_cmd *= f
         sup = self.sup
-        if self.plant_clock:  # the plant's clock: one period per cycle, no overrun (see the module doc)
-            self.tau = sup.step(self.k, self.t, self.k * self.P * 1e-9, False, self.meas, self.ref, tau_cmd)
-        else:
-            self.tau = sup.step(self.k, self.t, self.start_ns * 1e-9, self.prev_overrun, self.meas, self.ref,
-                                tau_cmd)
+        # on the plant's clock a cycle is one period and never an overrun (see the module doc)
+        start_ns = self.k * self.P if self.plant_clock else self.start_ns
+        self.tau = sup.step(self.k, self.t, start_ns * 1e-9, self.prev_overrun and not self.plant_clock, self.meas,
+                            self.ref, tau_cmd)
         if self.judge is not None:  # fault drills (exowalk.hardware.faults): log their outcomes
             self.judge(self.k, self.t, sup, self.log.event)
         if sup.wants_quick_stop and not self.qs_sent:
@@ -347,7 +347,7 @@ class RealtimeLoop:
             self.overruns += 1
             self.consec += 1
             self.max_consec = max(self.max_consec, self.consec)
-            pol = "count" if self.plant_clock else self.cfg.overrun_policy
+            pol = self.policy
             if pol == "hold":
                 self.hold_next = True
             elif pol == "fade" and self.session.phase in (RAMP, GAIT, STOPPING, STANDING):
