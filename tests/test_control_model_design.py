@@ -214,3 +214,17 @@ def test_model_arc_learns_on_the_mujoco_plant_and_ends_below_pd_matched():
     assert arc.shape[0] == 4
     assert np.all(np.diff(arc.mean(axis=1)) < 0)  # falls every cycle
     assert np.all(arc[-1] < pdm[-1])  # every joint
+
+
+@pytest.mark.parametrize("name", ["pd", "pd-ff", "arc-paper", "arc"])
+@pytest.mark.parametrize("which", ["q", "dq", "ref"])
+def test_an_input_of_one_value_is_refused_not_broadcast_to_every_joint(name, which):
+    ctrl = make_controller(name, CFG, TR)
+    ref = Reference()
+    TR.sample_into(4.0, ref)
+    q, dq = TR.q[4000].copy(), np.zeros(6)
+    ctrl.step(4.0, q, dq, ref)  # six values each: fine
+    if which == "ref":
+        ref.ddq = np.zeros(1)
+    with pytest.raises(ValueError, match="one per joint"):
+        ctrl.step(4.0, np.ones(1) if which == "q" else q, np.ones(1) if which == "dq" else dq, ref)

@@ -45,6 +45,9 @@ class StepInputs:
 
     def load(self, q, dq, ref) -> None:
         try:
+            n = self.q.size  # a length-1 input would broadcast into every joint: refused
+            if len(q) != n or len(dq) != n or len(ref.q) != n or len(ref.dq) != n or len(ref.ddq) != n:
+                raise ValueError
             self.q[:] = q
             self.dq[:] = dq
             self.qd[:] = ref.q
