@@ -50,26 +50,25 @@ def gather(qpos, qvel, qadr, dadr, q, dq):
 
 
 @njit(cache=True)
-def load_row(k, QD, DQD, DDQD, q, dq, ddq):
-    """Reference row k into the Reference's arrays."""
+def tick_in(k, QD, DQD, DDQD, q, dq, ddq, qt, dqt, Q, DQ):
+    """Reference row k into the Reference's arrays, the plant's true state into row k of the log."""
     for i in range(q.shape[0]):
         q[i] = QD[k, i]
         dq[i] = DQD[k, i]
         ddq[i] = DDQD[k, i]
+        Q[k, i] = qt[i]
+        DQ[k, i] = dqt[i]
 
 
 @njit(cache=True)
-def store_state(k, q, dq, Q, DQ):
-    for i in range(q.shape[0]):
-        Q[k, i] = q[i]
-        DQ[k, i] = dq[i]
-
-
-@njit(cache=True)
-def store_torque(k, tau_cmd, tau, TAUC, TAU):
+def tick_out(k, tau_cmd, tau, TAUC, TAU, sig, SIG):
+    """The commanded and applied torques and the controller's signal block (``sig``, flat) into
+    row k of the log."""
     for i in range(tau.shape[0]):
         TAUC[k, i] = tau_cmd[i]
         TAU[k, i] = tau[i]
+    for i in range(sig.shape[0]):
+        SIG[k, i] = sig[i]
 
 
 # -- the ground plant (sim/ground.py) ---------------------------------------------------------

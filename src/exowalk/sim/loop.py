@@ -12,8 +12,8 @@ A controller whose ``signals()`` returns the same dict of views into one array e
 (the ARCs: rows of their state's signal array) is logged with one copy of that array per
 tick (``signal_block``), the same values as copying the entries one by one; any other is
 read entry by entry every tick. Per tick the loop crosses into compiled code five times:
-``_tick_in`` (reference row in, state row out), the controller's ``step``, the plant's
-``apply`` (saturation), ``_tick_out`` (torques and signal block out) and ``advance`` (MuJoCo).
+``_kernels.tick_in`` (reference row in, state row out), the controller's ``step``, the plant's
+``apply`` (saturation), ``_kernels.tick_out`` (torques and signal block out) and ``advance`` (MuJoCo).
 
 On the ground (``plant.condition = "ground"``) the plant is a
 :class:`~exowalk.sim.ground.GroundPlant` held by crutches at the plan's pelvis path; its
@@ -28,36 +28,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from exowalk.config import ExowalkConfig
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS, N_JOINTS
 from exowalk.reference import JointTrajectory, Reference, gait_phase_array
+from exowalk.sim import _kernels as K
 from exowalk.sim.plant import MujocoPlant
-
-
-@njit(cache=True)
-def _tick_in(k, QD, DQD, DDQD, q, dq, ddq, qt, dqt, Q, DQ):
-    """``load_row`` and ``store_state`` in one call: reference row k into the Reference's arrays,
-    the plant's true state into row k of the log."""
-    for i in range(q.shape[0]):
-        q[i] = QD[k, i]
-        dq[i] = DQD[k, i]
-        ddq[i] = DDQD[k, i]
-        Q[k, i] = qt[i]
-        DQ[k, i] = dqt[i]
-
-
-@njit(cache=True)
-def _tick_out(k, tau_cmd, tau, TAUC, TAU, sig, SIG):
-    """``store_torque`` and the controller's signal block (``sig``, flat) into row k of ``SIG``."""
-    for i in range(tau.shape[0]):
-        TAUC[k, i] = tau_cmd[i]
-        TAU[k, i] = tau[i]
-    for i in range(sig.shape[0]):
-        SIG[k, i] = sig[i]
-
 
 
 @dataclass(eq=False)
@@ -330,7 +307,7 @@ def simulate(
     rq, rdq, rddq = ref.q, ref.dq, ref.ddq
     step, apply, advance = controller.step, plant.apply, plant.advance
     qm, dqm, qt, dqt = plant.q, plant.dq, plant.q_true, plant.dq_true
-    tick_in, tick_out = _tick_in, _tick_out
+    tick_in, tick_out = K.tick_in, K.tick_out
     bar = _progress(progress and n * dt >= 5.0, n)
     chunk = 1000
     wall0 = time.perf_counter()
