@@ -35,6 +35,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from exowalk.config import ExowalkConfig, StepConfig
+from exowalk.config.gait import LANDING_SPEED
 from exowalk.planning.footsteps import LEFT, RIGHT, Footsteps
 
 
@@ -81,8 +82,6 @@ def swing_shape(step: StepConfig, duration: float, landing_speed: float = 0.0, p
 
 def landing_speed(cfg: ExowalkConfig) -> float:
     """``gait.landing_speed`` [m/s, stretched], resolved: LANDING_SPEED on the ground, 0 suspended."""
-    from exowalk.config.gait import LANDING_SPEED
-
     v = cfg.gait.landing_speed
     if v is None:
         return LANDING_SPEED if getattr(cfg.plant, "condition", "suspended") == "ground" else 0.0

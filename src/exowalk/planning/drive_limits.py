@@ -371,14 +371,6 @@ def _retimed(key: str, vlim: float, correct: bool, plan_literal):
     return json.dumps(cfg.gait.model_dump(mode="json")), json.dumps(notes)
 
 
-def _with_landing(cfg: ExowalkConfig, v: float) -> ExowalkConfig:
-    from exowalk.config import config_from_dict
-
-    full = cfg.model_dump(mode="json")
-    full["gait"]["landing_speed"] = float(v)
-    return config_from_dict(full)
-
-
 def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     """:func:`~exowalk.planning.gait.plan_gait`: the plan, checked (and retimed) against the drive.
 
@@ -404,7 +396,7 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
         tries = [v0, 0.5 * v0, 0.25 * v0, 0.0] if v0 > 0.0 else [0.0]
         why = ""
         for i, v in enumerate(tries):
-            cv = cfg if i == 0 else _with_landing(cfg, v)
+            cv = cfg if i == 0 else _with(cfg, landing_speed=float(v))
             last = i == len(tries) - 1
             try:
                 gj, nj = _retimed(plan_key(cv), vlim, correct, plan_literal)

@@ -94,13 +94,6 @@ class GaitPlan:
         return np.stack([self.signals[name + s] for s in ("_x", "_y", "_z")], axis=1)
 
 
-def zmp_band_x(cfg: ExowalkConfig) -> float | None:
-    """``gait.multibody_zmp_band_x`` [m], None for :func:`~exowalk.planning.mbzmp.correct`'s
-    default (foot_length/2 - 40 mm; measured better on the ground than 0, docs/interpretation.md)."""
-    v = cfg.gait.multibody_zmp_band_x
-    return None if v is None else float(v)
-
-
 def _periodic_step(cfg: ExowalkConfig) -> int:
     """Step whose end starts the repeated cycle: 0 when the initial step is half a stride."""
     return 0 if abs(cfg.gait.initial_step.L_S - 0.5 * cfg.gait.step.L_S) < 1e-12 else 1
@@ -210,7 +203,7 @@ def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool =
         correction = mbzmp.correct(wm, motion, fs, k, periodic_start, period,
                                    (cfg.body.foot_length, cfg.body.foot_width),
                                    mbzmp.MAX_ITER if correct else 0, ramp=k * g.weight_shift,
-                                   band_x=zmp_band_x(cfg))
+                                   band_x=cfg.gait.multibody_zmp_band_x)
     offset = correction.offset if (correction is not None and correct) else None
     nP, nS = period / g.dt, periodic_start / g.dt
     whole = abs(nP - round(nP)) < 1e-9 * nP and abs(nS - round(nS)) < 1e-9 * max(nS, 1.0)
