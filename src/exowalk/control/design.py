@@ -167,9 +167,12 @@ def derive(rules, *, m_min: np.ndarray, m_max: np.ndarray, torque_limit: np.ndar
         f_n = math.sqrt(K[i] * Lam[i] / m_max[i]) / (2.0 * math.pi)
         cut[i] = (max(_cutoff_by_energy(tau_cycle[:, i], dt, m_max[i], K[i], Lam[i], b[i], rules.learn_energy), f_n)
                   if rules.q_cutoff_hz is None else rules.q_cutoff_hz[i])
-        wc = 2.0 * math.pi * cut[i]
-        lead[i] = (-float(np.angle(loop_gain(np.array([wc]), m_max[i], K[i], Lam[i], b[i], dt))[0]) / wc
-                   if rules.lead_s is None else rules.lead_s[i])
+
+        def lead_at(c, i=i):  # the lead that cancels the loop's phase at the cut-off c [Hz]
+            wc = 2.0 * math.pi * c
+            return -float(np.angle(loop_gain(np.array([wc]), m_max[i], K[i], Lam[i], b[i], dt))[0]) / wc
+
+        lead[i] = lead_at(cut[i]) if rules.lead_s is None else rules.lead_s[i]
         g_i = float(Gamma[i] * alpha[i] / K[i])  # the per-cycle ratio this joint really has
 
         def worst_of(c, ld, g, i=i):
@@ -183,8 +186,7 @@ def derive(rules, *, m_min: np.ndarray, m_max: np.ndarray, torque_limit: np.ndar
             tries += 1
             if tries <= 20:
                 cut[i] *= 0.85
-                wc = 2.0 * math.pi * cut[i]
-                lead[i] = -float(np.angle(loop_gain(np.array([wc]), m_max[i], K[i], Lam[i], b[i], dt))[0]) / wc
+                lead[i] = lead_at(cut[i])
             else:
                 g_i *= 0.8
                 Gamma[i] = g_i * K[i] / alpha[i]

@@ -222,7 +222,7 @@ def make_model_arc(cfg, trajectory, *, name: str, law: str = "full", observer: b
         period=trajectory.period, ddq_cutoff_hz=arc.ddq_cutoff_hz, lead_bins=lead, taps=taps,
         centres=b.centres.T, offset=b.offset, scale=b.scale, inv_2var=b.inv_2var,
         beta0=b.beta0 if rbf else np.zeros_like(b.beta0), md_desc=b.md_desc, md_coef=b.md_coef,
-        speed_tab=b.speed_tab if speed_rule and b.speed_tab.shape[1] == bins else None,
+        speed_tab=b.speed_tab if speed_rule else None,
         settle=d.settle_s if speed_rule else None, velocity_noise=d.velocity_noise,
     )
     return ARCModelController(params, name=name, design=d)
