@@ -112,8 +112,9 @@ def speed_change_rows(cfg, traj, name: str, seed, *, gait_locked: bool, memory: 
 
 def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int | None = None,
                     long_walk: float = 300.0, seeds=(1, 2, 3, 4), speed_change: bool = True,
-                    echo=print) -> None:
-    """Every run of the study into ``folder`` (see the module docstring)."""
+                    echo=print) -> dict:
+    """Every run of the study into ``folder`` (see the module docstring); returns the metrics of
+    its comparison (``run_comparison``'s, by controller)."""
     import pandas as pd
 
     from exowalk.cli.compare_cmd import run_comparison
@@ -130,7 +131,7 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
     head, rows, failed = tune_table(model_design(cfg, traj))
     (folder / "tune.json").write_text(json.dumps({"header": head, "rows": rows, "failed": failed}, indent=1))
     (folder / "compare").mkdir(exist_ok=True)
-    run_comparison(cfg, folder / "compare", STUDY, duration, seed, figures=True, echo=echo, logs="none")
+    compared = run_comparison(cfg, folder / "compare", STUDY, duration, seed, figures=True, echo=echo, logs="none")
 
     seed_rows = []
     for s in seeds:
@@ -162,7 +163,7 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
         folder / "model_error.csv", index=False)
 
     if not speed_change:
-        return
+        return compared
     from exowalk.control.model_build import make_model_arc
 
     sp_rows = []
@@ -174,3 +175,4 @@ def run_model_study(cfg, folder: Path, duration: float | None = None, seed: int 
                                                            speed_rule=False))
     pd.DataFrame(sp_rows).to_csv(folder / "speed_change.csv", index=False)
     echo("speed change: done")
+    return compared

@@ -33,13 +33,6 @@ from exowalk.cli.common import (
 from exowalk.errors import ExowalkError
 
 
-def _rmse_of(csv, controller: str) -> dict:
-    import pandas as pd
-
-    df = pd.read_csv(csv)
-    return dict(df[df["controller"] == controller][["joint", "rmse_deg"]].itertuples(index=False, name=None))
-
-
 @app.command("reproduce")
 def reproduce(
     out: OutOpt,
@@ -114,13 +107,12 @@ def reproduce(
 
         typer.echo("ARC designed for this plant: pd, pd-matched, pd-ff, arc-paper, arc (model design)")
         study = out_dir(folder / "arc_model")
-        run_model_study(cfg, study, duration, seed, long_walk=long_walk, seeds=seed_list,
-                        speed_change=speed_change, echo=typer.echo)
+        compared = run_model_study(cfg, study, duration, seed, long_walk=long_walk, seeds=seed_list,
+                                   speed_change=speed_change, echo=typer.echo)
         section, claim_rows = arc_model_section(study, folder)
         sections.insert(1, section)
         sections[0].tables[0].rows += claim_rows
-        results = {**results, "arc-model": {"joints": {
-            j: {"rmse_deg": float(v)} for j, v in _rmse_of(study / "compare" / "comparison.csv", "arc").items()}}}
+        results = {**results, "arc-model": compared["arc"]}
     if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
         from exowalk.analysis.figures_ground import ground_sections
         from exowalk.cli.simulate_cmd import best_arc, ground_sweep, walk_on_ground
