@@ -114,20 +114,18 @@ def _load_builtin() -> None:
     for _name in VARIANTS:
         register(_name, _variant_factory(_name, make_arc_variant))
     # the paper's literal design by name, whatever control.arc.design says (exowalk compare)
-    register("arc-paper", _arc_paper)
-    register("arc-model", _arc_model)
+    register("arc-paper", _designed("paper"))
+    register("arc-model", _designed("model"))
 
 
-def _arc_paper(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
-    from exowalk.control.variants import make_arc_variant
+def _designed(design: str) -> Factory:
+    """``arc`` with ``control.arc.design = design`` whatever the config says, named ``arc-<design>``."""
+    def factory(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
+        from exowalk.control.variants import make_arc_variant
 
-    return _renamed(make_arc_variant("arc", cfg, trajectory, design="paper"), "arc-paper")
+        return _renamed(make_arc_variant("arc", cfg, trajectory, design=design), f"arc-{design}")
 
-
-def _arc_model(cfg: ExowalkConfig, trajectory: JointTrajectory) -> Controller:
-    from exowalk.control.variants import make_arc_variant
-
-    return _renamed(make_arc_variant("arc", cfg, trajectory, design="model"), "arc-model")
+    return factory
 
 
 def _variant_factory(name: str, make) -> Factory:
