@@ -164,7 +164,7 @@ class CanopenBus(CiA402Host):
                 kwargs["bitrate"] = self.cc.bitrate
             self.network.connect(**kwargs)
             if self.hw.realtime:  # the CAN receive thread: a TPDO waiting in it is a stale sample
-                from exowalk.hardware.sim_drive import set_fifo
+                from exowalk.hardware.realtime import set_fifo
 
                 self.rt = [set_fifo(t.native_id, RT_PRIORITY_DROP + self.hw.priority)
                            for t in getattr(self.network.notifier, "_readers", []) if hasattr(t, "native_id")]

@@ -60,6 +60,16 @@ FEATURES = ("cpu_affinity", "sched_fifo", "mlockall", "timer_slack")
 LOCK_DIRS = ("/run/lock", tempfile.gettempdir())
 
 
+def set_fifo(tid: int, priority: int) -> str:
+    """SCHED_FIFO at ``priority`` for thread ``tid`` (0: the calling one), for the helper threads
+    that serve the loop (the CAN bus's, the simulated drives'); what happened, in words."""
+    try:
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError) as err:
+        return f"not permitted: {err}"
+    return f"SCHED_FIFO {priority}"
+
+
 def cpu_lock(cpu: int, dirs=None) -> tuple[int | None, int | None]:
     """Take the real-time loop's lock of ``cpu``: ``(fd, None)`` when taken (held until
     :func:`cpu_unlock` or the process's end), ``(None, pid)`` when another process holds it
@@ -162,17 +172,14 @@ class Realtime:
         self.report: dict[str, str] = {}
         self._affinity: set[int] | None = None
         self._sched = None
-        self._writer: int | None = None
         self._locked = False
         self._moved: list[int] = []
         self._lock: int | None = None
         self.loop_cpu: int | None = None
 
-    def apply(self, helpers: list[int] | None = None, writer: int | None = None,
-              processes: list[int] = ()) -> dict[str, str]:
+    def apply(self, helpers: list[int] | None = None, processes: list[int] = ()) -> dict[str, str]:
         """Set up the calling thread; move the other threads (``helpers``: native ids, default
-        all) and the helper ``processes`` (the log writer) off its CPU; ``writer`` (a native
-        thread id) runs FIFO ten levels lower."""
+        all) and the helper ``processes`` (the log writer) off its CPU."""
         if not self.enable:
             self.report = {k: f"off ({self.why_off})" for k in FEATURES}
             return self.report
@@ -188,7 +195,7 @@ class Realtime:
         else:
             self.report["timer_slack"] = "not permitted"
         if self._pin(helpers, list(processes)):
-            self._fifo(writer)
+            self._fifo()
         return self.report
 
     def _pin(self, helpers: list[int] | None, processes: list[int]) -> bool:
@@ -229,7 +236,7 @@ class Realtime:
             self.report["cpu_affinity"] = f"not permitted: {err}"
         return True
 
-    def _fifo(self, writer: int | None) -> None:
+    def _fifo(self) -> None:
         try:
             self._sched = (os.sched_getscheduler(0), os.sched_getparam(0))
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
@@ -238,14 +245,6 @@ class Realtime:
             self._sched = None
             self.report["sched_fifo"] = f"not permitted: {err}"
             return
-        if writer is not None:
-            low = max(1, self.priority - 10)
-            try:
-                os.sched_setscheduler(writer, os.SCHED_FIFO, os.sched_param(low))
-                self._writer = writer
-                self.report["sched_fifo"] += f", log writer {low}"
-            except OSError:
-                pass
 
     def undo(self) -> None:
         """In reverse: the FIFO priorities first (munlockall at FIFO would hold the CPU), the
@@ -256,12 +255,6 @@ class Realtime:
             except OSError:
                 pass
             self._sched = None
-        if self._writer is not None:
-            try:
-                os.sched_setscheduler(self._writer, os.SCHED_OTHER, os.sched_param(0))
-            except OSError:
-                pass
-            self._writer = None
         if self._affinity is not None:
             for tid in [0] + self._moved:
                 try:

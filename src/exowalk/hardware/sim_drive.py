@@ -430,17 +430,6 @@ class SimDrive:
             self._fault(0x8700)
 
 
-def set_fifo(tid: int, priority: int) -> str:
-    """SCHED_FIFO at ``priority`` for thread ``tid`` (0: the calling one); what happened, in words."""
-    import os
-
-    try:
-        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, OSError) as err:
-        return f"not permitted: {err}"
-    return f"SCHED_FIFO {priority}"
-
-
 class PlantJoints:
     """The MuJoCo exoskeleton + wearer (``exowalk.sim.plant.MujocoPlant``) as the joints behind
     simulated drives, one plant period per SYNC (or process-data exchange).
@@ -512,6 +501,8 @@ class SimDriveNetwork:
 
     def _run(self) -> None:
         if self.rt_priority is not None:  # drives are hardware: the host's load must not starve them
+            from exowalk.hardware.realtime import set_fifo
+
             self.rt = set_fifo(0, self.rt_priority)
         while not self._stop.is_set():
             msg = self.bus.recv(timeout=0.002)
