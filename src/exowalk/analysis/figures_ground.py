@@ -25,11 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from exowalk.analysis.ground_targets import PITCH, TARGET_TEXT, TARGETS
 from exowalk.analysis.report import Figure, Section, Table
 from exowalk.joints import JOINTS
-
-TARGETS = {"crutch_mean": 0.10, "crutch_peak": 0.25, "cop_inside": 0.99, "at_limit": 0.01, "ratio": 1.0 / 3.0}
-PITCH = ("lhp", "lkp", "rhp", "rkp")
 
 
 def _plt():
@@ -206,18 +204,46 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
 
 
 def sweep_table(csv: str | Path) -> Table:
-    """``ground_sweep.csv`` (``cli.simulate_cmd.ground_sweep``) as a report table."""
+    """``ground_sweep.csv`` (:mod:`exowalk.sweep.ground`) as a report table: one row per point
+    and controller."""
     import pandas as pd
 
-    df = pd.read_csv(csv)
+    df = pd.read_csv(csv, keep_default_na=False, na_values=[""])
     rows = []
-    for r in df.itertuples(index=False):
-        fall = "no fall" if not r.fell else f"fell at {r.fall_time_s:.2f} s"
-        rows.append([r.point, r.controller, fall, f"{100 * r.crutch_load_mean_bw:.1f} %",
-                     f"{100 * r.crutch_load_peak_bw:.1f} %", _fmt_share(r.cop_inside_share),
-                     _fmt_share(r.at_limit_share)])
-    return Table("What the walk on the ground takes: one run per point (ground_sweep.csv)",
-                 ["point", "controller", "fall", "crutch load mean", "peak", "CoP inside", "at limit"], rows)
+    for r in df.to_dict("records"):
+        if r["status"] != "ok":
+            rows.append([r["point"], r["controller"], f"error: {r['error']}", *["-"] * 7])
+            continue
+        fall = "no fall" if not r["fell"] else f"fell at {r['fall_time_s']:.2f} s"
+        ratio = r.get("pitch_vs_pd")
+        rows.append([r["point"], r["controller"], fall,
+                     f"{100 * r['crutch_load_mean_bw']:.1f} % / {100 * r['crutch_load_peak_bw']:.1f} %",
+                     _fmt_share(None if pd.isna(r["cop_inside_share"]) else r["cop_inside_share"]),
+                     f"{100 * r['at_limit_share']:.2f} %",
+                     f"{r['peak_speed_rad_s']:.2f} ({r['peak_speed_joint']})",
+                     f"{r['pitch_rmse_deg']:.2f}" + ("" if pd.isna(ratio) else f" = {ratio:.2f} x PD"),
+                     f"{r['plan_torque_peak_nm']:.0f} ({r['plan_torque_joint']})"])
+    return Table("The walk on the ground over crutch weight support x stride (ground_sweep.csv; the stride "
+                 "gait.step.L_S, the initial step half of it); one 50 s walk per row",
+                 ["point", "controller", "fall", "crutch load mean / peak", "CoP inside", "at limit",
+                  "peak speed [rad/s]", "pitch RMSE [deg]", "planned peak torque [N m]"], rows)
+
+
+def takes_table(csv: str | Path) -> Table:
+    """``what_it_takes.csv`` as a report table: per controller and target, the least point of the
+    sweep that meets it, or the best point when none does."""
+    import pandas as pd
+
+    df = pd.read_csv(csv, keep_default_na=False, na_values=[""])
+    rows = []
+    for r in df.to_dict("records"):
+        met = r["met"]
+        verdict = "not judged" if pd.isna(met) or met == "" else ("met at" if str(met) == "True" else
+                                                                  "NOT met at any point; best")
+        rows.append([r["controller"], TARGET_TEXT.get(r["target"], r["target"]), verdict, r["point"], r["value"]])
+    return Table("What it takes: for each target, the least crutch weight support (then the longest stride) "
+                 "of the sweep that meets it (what_it_takes.csv)",
+                 ["controller", "target (issue 9)", "verdict", "point", "measured there"], rows)
 
 
 def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
@@ -251,8 +277,11 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
     ]
     tables = [Table("Issue 9's targets on the ground (default config)", header, target_rows(runs))]
     if sweep_csv is not None and Path(sweep_csv).is_file():
+        takes = Path(sweep_csv).with_name("what_it_takes.csv")
+        if takes.is_file():
+            tables.append(takes_table(takes))
         tables.append(sweep_table(sweep_csv))
     return [Section("Walking on the ground", text=text, figures=figs, tables=tables)]
 
 
-__all__ = ["JOINTS", "ground_figures", "ground_sections", "sweep_table", "target_rows"]
+__all__ = ["JOINTS", "ground_figures", "ground_sections", "sweep_table", "takes_table", "target_rows"]

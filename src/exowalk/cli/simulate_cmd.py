@@ -75,63 +75,6 @@ def walk_on_ground(cfg, folder, controllers, duration=None, seed=None, echo=prin
     return out
 
 
-# what the ground walk takes (docs/interpretation.md, "Walking on the ground"): the crutch
-# defaults' rule (the softest spring with which the default ARC walks) and what PD needs;
-# "controller" in a point overrides ground_sweep's controller
-# (the defaults themselves are the report's two walks)
-GROUND_SWEEP = (
-    {"controller": "arc", "plant.ground.crutch.load_at_fall": 0.5},
-    {"controller": "arc", "plant.ground.crutch.load_at_fall": 0.25},
-    {"controller": "arc", "plant.ground.crutch.weight_support": 0.5},
-    {"plant.ground.crutch.load_at_fall": 1.0, "plant.ground.crutch.weight_support": 0.7},
-)
-
-
-def ground_sweep(cfg, folder, controller: str = "pd", points=GROUND_SWEEP, duration=None, seed=None,
-                 echo=print):
-    """What the ground walk takes: ``controller`` (or a point's own ``"controller"``) on the
-    ground for each point (dotted config path -> value over ``cfg``), one row each in
-    ``folder/ground_sweep.csv`` (the point, controller, fall, crutch load, CoP inside share,
-    at-limit share). Returns the rows."""
-    import copy
-    from pathlib import Path
-
-    import pandas as pd
-
-    from exowalk.config import config_from_dict
-    from exowalk.control.registry import make_controller
-    from exowalk.planning import plan_gait
-    from exowalk.sim.loop import simulate as run
-
-    rows = []
-    base = with_plant(cfg, "ground").model_dump(mode="json", exclude_none=True)
-    for point in points:
-        point = dict(point)
-        name = point.pop("controller", controller)
-        d = copy.deepcopy(base)
-        for path, value in point.items():
-            cur = d
-            *head, last = path.split(".")
-            for k in head:
-                cur = cur.setdefault(k, {})
-            cur[last] = value
-        c = config_from_dict(d)
-        plan = plan_gait(c)
-        log = run(c, make_controller(name, c, plan.trajectory), plan.trajectory, duration=duration,
-                  seed=seed, plan=plan)
-        g = log.ground_metrics()
-        label = ", ".join(f"{k.split('.')[-1]} = {v:g}" for k, v in point.items()) or "default"
-        rows.append({"point": label, "controller": name, "fell": g["fell"], "fall_time_s": g["fall_time_s"],
-                     "duration_s": log.duration, "crutch_load_mean_bw": g["crutch_load_mean_bw"],
-                     "crutch_load_peak_bw": g["crutch_load_peak_bw"], "cop_inside_share": g["cop_inside_share"],
-                     "at_limit_share": g["at_limit_share"]})
-        echo(f"ground sweep {name}, {label}: " + ("no fall" if not g["fell"] else f"fell at {g['fall_time_s']:.2f} s")
-             + f", crutch load mean {100 * g['crutch_load_mean_bw']:.1f} %")
-    Path(folder).mkdir(parents=True, exist_ok=True)
-    pd.DataFrame(rows).to_csv(Path(folder) / "ground_sweep.csv", index=False, float_format="%.6g")
-    return rows
-
-
 def write_outputs(log, folder, log_format: str, metrics: dict, figures: str | None, worker=None):
     """The log (``write_log``) and, when ``figures`` names the run, Figs. 7-10, at the same time.
 

@@ -1,0 +1,163 @@
+"""Issue 9's targets for a walk on the ground, and what a walk takes to meet them.
+
+A walk is judged from its ``metrics.json`` (the ``ground`` object and the per-joint RMSE of
+:meth:`~exowalk.sim.loop.SimLog.metrics`):
+
+============  ===========================================================================
+target        met when
+============  ===========================================================================
+no_fall       ``ground.fell`` is false (the pelvis stayed within 0.15 m of its plan and
+              nothing but the soles touched the floor)
+crutch_load   ``crutch_load_mean_bw`` <= 0.10 and ``crutch_load_peak_bw`` <= 0.25
+cop_inside    ``cop_inside_share`` >= 0.99 (of the plan's single support)
+at_limit      ``at_limit_share`` < 0.01 (ticks with a joint's torque at the drive's limit)
+peak_speed    the largest ``peak_speed_rad_s`` <= ``speed_limit_rad_s``
+vs_pd         the mean RMSE of the four pitch joints <= 1/3 of PD's at the same point;
+              judged (True / False) only when both walks lasted the whole walk, else None
+============  ===========================================================================
+
+:func:`what_it_takes` reads a sweep of such walks (one row per point and controller, as
+``ground_sweep.csv``) and says, for each controller and target, the *least* point of the
+sweep that meets it: the smallest constant weight support share on the crutches
+(``plant.ground.crutch.weight_support``, what the arms carry), and among equal shares the
+longest step (``gait.step.L_S``, the least change of the gait). A target that no point of the
+sweep meets is said so, with the best value the sweep saw (on a walk that did not fall, if
+there is one). Nothing here guesses: every
+answer is a run of the sweep.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TARGETS = {"crutch_mean": 0.10, "crutch_peak": 0.25, "cop_inside": 0.99, "at_limit": 0.01, "ratio": 1.0 / 3.0}
+PITCH = ("lhp", "lkp", "rhp", "rkp")
+TARGET_NAMES = ("no_fall", "crutch_load", "cop_inside", "at_limit", "peak_speed", "vs_pd")
+TARGET_TEXT = {
+    "no_fall": "no fall",
+    "crutch_load": "crutch load mean <= 10 %, peak <= 25 % of W",
+    "cop_inside": "CoP inside the stance foot >= 99 % of single support",
+    "at_limit": "torque at the drive limit < 1 % of ticks",
+    "peak_speed": "peak joint speed within the drive's",
+    "vs_pd": "learning controller <= 1/3 of PD's pitch RMSE",
+}
+SHARE = "plant.ground.crutch.weight_support"
+STEP = "gait.step.L_S"
+
+
+def pitch_rmse(m: dict) -> float:
+    """Mean RMSE [deg] of the hip and knee pitch joints (the stance-loaded ones)."""
+    return float(np.mean([m["joints"][j]["rmse_deg"] for j in PITCH]))
+
+
+def peak_speed(g: dict) -> tuple[str | None, float]:
+    """The joint with the largest closed-loop peak speed and that speed [rad/s]."""
+    pk = g.get("peak_speed_rad_s") or {}
+    if not pk:
+        return None, math.nan
+    j = max(pk, key=pk.get)
+    return j, float(pk[j])
+
+
+def judge(m: dict, pd: dict | None = None) -> dict[str, bool | None]:
+    """Each target of the module docstring for the walk ``m`` (metrics.json as a dict);
+    ``pd``: PD's walk at the same point, for ``vs_pd`` (None: not judged)."""
+    g = m["ground"]
+    cm, cp = g.get("crutch_load_mean_bw"), g.get("crutch_load_peak_bw")
+    cop = g.get("cop_inside_share")
+    _, spd = peak_speed(g)
+    lim = g.get("speed_limit_rad_s")
+    out: dict[str, bool | None] = {
+        "no_fall": not g["fell"],
+        "crutch_load": (cm is not None and cp is not None and cm <= TARGETS["crutch_mean"]
+                        and cp <= TARGETS["crutch_peak"]),
+        "cop_inside": cop is not None and cop >= TARGETS["cop_inside"],
+        "at_limit": g["at_limit_share"] < TARGETS["at_limit"],
+        "peak_speed": None if lim is None or math.isnan(spd) else bool(spd <= lim),
+        "vs_pd": None,
+    }
+    if pd is not None and m is not pd and not g["fell"] and not pd["ground"]["fell"]:
+        out["vs_pd"] = bool(pitch_rmse(m) <= TARGETS["ratio"] * pitch_rmse(pd))
+    return out
+
+
+def _value(row: dict, target: str) -> str:
+    """The measured quantity behind ``target`` in a sweep row, as text."""
+    if target == "no_fall":
+        return "no fall" if not row["fell"] else f"fell at {row['fall_time_s']:.2f} s"
+    if target == "crutch_load":
+        return f"{100 * row['crutch_load_mean_bw']:.1f} % / {100 * row['crutch_load_peak_bw']:.1f} %"
+    if target == "cop_inside":
+        v = row["cop_inside_share"]
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.1f} %"
+    if target == "at_limit":
+        return f"{100 * row['at_limit_share']:.2f} %"
+    if target == "peak_speed":
+        return f"{row['peak_speed_rad_s']:.2f} rad/s"
+    r = row.get("pitch_vs_pd")
+    return "-" if r is None or (isinstance(r, float) and math.isnan(r)) else f"{r:.2f} x PD"
+
+
+def _score(row: dict, target: str) -> float:
+    """Smaller is closer to the target (to name the best point when none meets it)."""
+    if target == "no_fall":
+        return -(row["fall_time_s"] if row["fell"] else math.inf)
+    if target == "crutch_load":
+        return max(row["crutch_load_mean_bw"] / TARGETS["crutch_mean"],
+                   row["crutch_load_peak_bw"] / TARGETS["crutch_peak"])
+    if target == "cop_inside":
+        v = row["cop_inside_share"]
+        return -(v if v is not None and not (isinstance(v, float) and math.isnan(v)) else -1.0)
+    if target == "at_limit":
+        return row["at_limit_share"]
+    if target == "peak_speed":
+        return row["peak_speed_rad_s"]
+    r = row.get("pitch_vs_pd")
+    return math.inf if r is None or (isinstance(r, float) and math.isnan(r)) else r
+
+
+def _met(row: dict, target: str) -> bool | None:
+    v = row.get("met_" + target)
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return None
+    return bool(v)
+
+
+def point_text(row: dict) -> str:
+    share, step = float(row[SHARE]), float(row[STEP])
+    return f"support {100 * share:.0f} %, L_S {step:g} m"
+
+
+def what_it_takes(rows: list[dict]) -> list[dict]:
+    """For each controller (in the order of ``rows``) and target: the least point that meets
+    it (module docstring). ``rows``: dicts with the two swept paths (``SHARE``, ``STEP``), the
+    ``controller``, the measured columns of ``ground_sweep.csv`` and ``met_<target>``. Returns
+    dicts ``controller``, ``target``, ``met`` (True when some point meets it), ``point``
+    (its text, or the best point's), ``value`` (the measured value there), ``points`` (how many
+    points were judged)."""
+    out = []
+    names = list(dict.fromkeys(r["controller"] for r in rows))
+    for name in names:
+        mine = [r for r in rows if r["controller"] == name]
+        for target in TARGET_NAMES:
+            judged = [r for r in mine if _met(r, target) is not None]
+            if not judged:
+                if target != "vs_pd" or name != "pd":
+                    out.append({"controller": name, "target": target, "met": None, "point": "-",
+                                "value": "not judged at any point", "points": 0})
+                continue
+            ok = [r for r in judged if _met(r, target)]
+            if ok:
+                best = min(ok, key=lambda r: (float(r[SHARE]), -float(r[STEP])))
+            else:
+                # a walk that lasted beats one that fell (its numbers cover the whole walk)
+                best = min(judged, key=lambda r: (bool(r["fell"]) and target != "no_fall", _score(r, target),
+                                                  float(r[SHARE]), -float(r[STEP])))
+            out.append({"controller": name, "target": target, "met": bool(ok), "point": point_text(best),
+                        "value": _value(best, target), "points": len(judged)})
+    return out
+
+
+__all__ = ["PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "judge", "peak_speed", "pitch_rmse", "what_it_takes"]

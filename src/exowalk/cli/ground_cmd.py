@@ -1,0 +1,85 @@
+"""``exowalk ground-sweep``: what the walk on the ground takes, measured.
+
+Walks each controller on the ground at every point of a grid of crutch weight support shares
+(``--support``) and step lengths (``--step``, the stride ``gait.step.L_S``; the initial step is
+half of it) and judges issue 9's targets at each point (:mod:`exowalk.sweep.ground`). Writes
+``--out DIR/ground_sweep.csv`` (one row per point and controller) and ``what_it_takes.csv`` (for
+each controller and target, the least support, then the longest step, that meets it; or the
+best point, when none does), and prints the second as a table. Exit status 1 when a point
+failed to run (its row says why), 2 on a bad argument.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from exowalk.cli.app import app
+from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, SeedOpt, check_duration, get_config, out_dir
+from exowalk.errors import ExowalkError
+
+
+def _floats(text: str | None, default: tuple, name: str, lo: float, hi: float) -> tuple[float, ...]:
+    if text is None:
+        return default
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ExowalkError(name, f"must be comma-separated numbers, got {text!r}") from None
+    if not vals:
+        raise ExowalkError(name, "no value given")
+    for v in vals:
+        if not (lo <= v <= hi):
+            raise ExowalkError(name, f"values must lie in [{lo:g}, {hi:g}], got {v:g}")
+    return vals
+
+
+@app.command("ground-sweep")
+def ground_sweep_cmd(
+    out: OutOpt,
+    support: Annotated[Optional[str], typer.Option(
+        "--support", help="Crutch weight support shares, e.g. 0,0.3,0.6 (default 0,0.3,0.5,0.6,0.7).")] = None,
+    step: Annotated[Optional[str], typer.Option(
+        "--step", help="Stride lengths gait.step.L_S [m], e.g. 0.66,0.4 (default 0.66,0.5,0.4).")] = None,
+    controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated names.")] = "pd,arc",
+    duration: DurationOpt = None,
+    seed: SeedOpt = None,
+    workers: Annotated[Optional[int], typer.Option(
+        "--workers", help="Worker processes (default: the CPU count).")] = None,
+    config: ConfigOpt = None,
+) -> None:
+    """What the walk on the ground takes: the targets judged over crutch support x step length."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from exowalk.analysis.ground_targets import what_it_takes
+    from exowalk.control.registry import names
+    from exowalk.sweep import ground as gs
+    from exowalk.sweep.runner import check_backend
+
+    cfg = get_config(config)
+    check_duration(duration)
+    shares = _floats(support, gs.SHARES, "--support", 0.0, 1.0)
+    steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
+    names_ = tuple(c.strip() for c in controllers.split(",") if c.strip())
+    if not names_:
+        raise ExowalkError("--controllers", "no controller named")
+    known = names()
+    for c in names_:
+        if c not in known:
+            raise ExowalkError("--controllers", f"unknown controller {c!r}; known: {', '.join(known)}")
+    check_backend("process", workers)
+    folder = out_dir(out)
+    rows = gs.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,
+                               workers=workers, echo=typer.echo)
+    table = Table(title="What the walk on the ground takes (least support, then the longest step)")
+    for col in ("controller", "target", "met", "at", "value"):
+        table.add_column(col)
+    for r in what_it_takes([r for r in rows if r.get("status") == "ok"]):
+        met = "-" if r["met"] is None else ("met" if r["met"] else "NOT met (best point)")
+        table.add_row(r["controller"], r["target"], met, r["point"], r["value"])
+    Console(width=110).print(table)
+    typer.echo(f"wrote {folder / gs.CSV_NAME}, {folder / gs.TAKES_NAME}")
+    if any(r.get("status") != "ok" for r in rows):
+        raise typer.Exit(1)

@@ -1,0 +1,204 @@
+"""What the walk on the ground takes: a grid of crutch weight support x step length, each
+controller walking at each point, every target of issue 9 judged there.
+
+A point sets ``plant.ground.crutch.weight_support = s`` (a constant upward share of the total
+weight at the pelvis: what the arms carry on the crutches) and ``gait.step.L_S = L`` with
+``gait.initial_step.L_S = L / 2`` (the paper's initial step is half a stride, 0.33 of 0.66 m),
+over the base config on the ground; optional extra points set any paths (the crutch spring's
+rule points: ``plant.ground.crutch.load_at_fall``). Each (point, controller) is one job of
+:func:`exowalk.sweep.runner.run_jobs` (worker processes by default): plan (the drive retiming
+and the multibody correction run for every point), simulate for the walk's duration, measure.
+
+Files (``folder``):
+
+- ``ground_sweep.csv``: one row per point and controller: ``point``, the three crutch/step
+  paths, ``controller``, ``status``/``error``, ``fell``, ``fall_time_s``, ``fall_reason``,
+  ``duration_s``, ``crutch_load_mean_bw``, ``crutch_load_peak_bw``, ``cop_inside_share``,
+  ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``, ``speed_limit_rad_s``,
+  ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD at the same point when
+  neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the planner's inverse
+  dynamics, the support share included), ``torque_limit_nm``, then ``met_<target>`` for the
+  targets of :mod:`exowalk.analysis.ground_targets` (a target other than ``no_fall`` counts as
+  met only on a walk that did not fall: a shorter walk proves nothing about 50 s);
+- ``what_it_takes.csv``: :func:`~exowalk.analysis.ground_targets.what_it_takes` of those rows
+  (the grid points only, at the base crutch spring).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from pathlib import Path
+
+from exowalk.analysis.ground_targets import (
+    SHARE,
+    STEP,
+    TARGET_NAMES,
+    TARGETS,
+    judge,
+    peak_speed,
+    pitch_rmse,
+    point_text,
+    what_it_takes,
+)
+
+LOAD = "plant.ground.crutch.load_at_fall"
+SHARES = (0.0, 0.3, 0.5, 0.6, 0.7)  # `exowalk ground-sweep`'s default grid
+STEPS = (0.66, 0.5, 0.4)
+REPORT_SHARES = (0.0, 0.3, 0.6)  # `exowalk reproduce`'s smaller one
+REPORT_STEPS = (0.66, 0.4)
+# the crutch spring's rule (docs/interpretation.md, "The crutches"): the softest load_at_fall with
+# which the default ARC walks 50 s; the softer two are in the report beside the grid
+RULE_POINTS = ({"controller": "arc", LOAD: 0.5}, {"controller": "arc", LOAD: 0.25})
+CSV_NAME = "ground_sweep.csv"
+TAKES_NAME = "what_it_takes.csv"
+
+
+def grid(shares=SHARES, steps=STEPS) -> list[dict]:
+    """The grid's points, each ``{SHARE: s, STEP: L}`` (the last axis varies fastest)."""
+    return [{SHARE: float(s), STEP: float(L)} for L in steps for s in shares]
+
+
+def point_data(base: dict, point: dict) -> dict:
+    """The config dict of ``point`` over ``base`` (a validated config's dict); setting
+    ``STEP`` also sets the initial step to half of it."""
+    d = copy.deepcopy(base)
+    for path, value in point.items():
+        if path == "controller":
+            continue
+        cur = d
+        *head, last = path.split(".")
+        for k in head:
+            cur = cur.setdefault(k, {})
+        cur[last] = value
+        if path == STEP:
+            d.setdefault("gait", {}).setdefault("initial_step", {})["L_S"] = 0.5 * float(value)
+    return d
+
+
+def _job(job: dict) -> dict:
+    """One walk on the ground (a ``run_jobs`` job function): never raises."""
+    wall0 = time.perf_counter()
+    out = {"job": job["job"], "params": job["params"], "controller": job["controller"]}
+    try:
+        from exowalk.config import config_from_dict
+        from exowalk.control.registry import make_controller
+        from exowalk.planning import plan_gait
+        from exowalk.sim.loop import simulate
+
+        cfg = config_from_dict(job["config"])
+        plan = plan_gait(cfg)
+        log = simulate(cfg, make_controller(job["controller"], cfg, plan.trajectory), plan.trajectory,
+                       duration=job.get("duration"), seed=job.get("seed"), plan=plan)
+        m = log.metrics()
+        torques = plan.meta["drive_limits"].get("peak_torque") or {}
+        worst = max(torques, key=lambda j: torques[j]["peak_nm"]) if torques else None
+        out.update(status="ok", error="", metrics={"joints": m["joints"], "ground": m["ground"]},
+                   plan_torque_joint=worst,
+                   plan_torque_peak_nm=torques[worst]["peak_nm"] if worst else math.nan,
+                   torque_limit_nm=torques[worst]["limit_nm"] if worst else math.nan)
+    except Exception as err:  # noqa: BLE001 - a failing point is a row, not the sweep's end
+        from exowalk.errors import ExowalkError
+
+        out.update(status="error", error=(str(err) if isinstance(err, ExowalkError)
+                                          else f"{type(err).__name__}: {err}").replace("\n", " ")[:500])
+    out["wall_s"] = time.perf_counter() - wall0
+    return out
+
+
+def _row(res: dict, point: dict) -> dict:
+    row = {"point": res["params"]["label"], SHARE: point.get(SHARE, 0.0), STEP: point[STEP],
+           LOAD: point[LOAD], "controller": res["controller"], "status": res["status"],
+           "error": res.get("error", "")}
+    if res["status"] != "ok":
+        return row
+    m = res["metrics"]
+    g = m["ground"]
+    j, spd = peak_speed(g)
+    row.update(fell=bool(g["fell"]), fall_time_s=g["fall_time_s"], fall_reason=g["fall_reason"] or "",
+               duration_s=g["fall_time_s"] if g["fell"] else res.get("duration"),
+               crutch_load_mean_bw=g["crutch_load_mean_bw"], crutch_load_peak_bw=g["crutch_load_peak_bw"],
+               cop_inside_share=g["cop_inside_share"], at_limit_share=g["at_limit_share"],
+               peak_speed_rad_s=spd, peak_speed_joint=j, speed_limit_rad_s=g.get("speed_limit_rad_s"),
+               grf_peak_bw=max((g.get("grf_peak_bw") or {"-": math.nan}).values()),
+               pitch_rmse_deg=pitch_rmse(m), pitch_vs_pd=math.nan,
+               plan_torque_peak_nm=res["plan_torque_peak_nm"], plan_torque_joint=res["plan_torque_joint"],
+               torque_limit_nm=res["torque_limit_nm"])
+    return row
+
+
+def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, steps=STEPS,
+                     extra_points=RULE_POINTS, duration=None, seed=None, backend="process",
+                     workers=None, echo=print) -> list[dict]:
+    """Walk ``controllers`` at every point of ``grid(shares, steps)`` (and each controller of
+    ``extra_points``, a point's ``"controller"`` naming its one) on the ground; write the module
+    docstring's files to ``folder``; return the rows."""
+    import pandas as pd
+
+    from exowalk.sweep.runner import run_jobs
+
+    base_cfg = cfg.model_copy(update={"plant": cfg.plant.model_copy(update={"condition": "ground"})})
+    base = base_cfg.model_dump(mode="json", exclude_none=True)
+    base_load = float(base_cfg.plant.ground.crutch.load_at_fall)
+    base_step = float(base_cfg.gait.step.L_S)
+    points: list[tuple[dict, list[str]]] = [(p, list(controllers)) for p in grid(shares, steps)]
+    for p in extra_points:
+        p = dict(p)
+        name = p.pop("controller", None)
+        points.append((p, [name] if name else list(controllers)))
+    jobs, where = [], {}
+    for p, names in points:
+        full = {SHARE: float(p.get(SHARE, base_cfg.plant.ground.crutch.weight_support)),
+                STEP: float(p.get(STEP, base_step)), LOAD: float(p.get(LOAD, base_load)), **p}
+        label = point_text(full) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
+        data = point_data(base, p)
+        for name in names:
+            n = len(jobs)
+            jobs.append({"job": n, "params": {"label": label}, "controller": name, "config": data,
+                         "duration": duration, "seed": seed})
+            where[n] = full
+    rows: list[dict] = [{}] * len(jobs)
+    for res in run_jobs(jobs, backend=backend, workers=workers, job_fn=_job):
+        res["duration"] = duration if duration is not None else base_cfg.gait.duration
+        row = _row(res, where[res["job"]])
+        rows[res["job"]] = row
+        if row["status"] != "ok":
+            echo(f"ground sweep {row['controller']}, {row['point']}: error: {row['error']}")
+        else:
+            echo(f"ground sweep {row['controller']}, {row['point']}: "
+                 + ("no fall" if not row["fell"] else f"fell at {row['fall_time_s']:.2f} s")
+                 + f", crutch load mean {100 * row['crutch_load_mean_bw']:.1f} %, at the limit "
+                 f"{100 * row['at_limit_share']:.2f} % of ticks")
+    judge_rows(rows)
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(rows).to_csv(Path(folder) / CSV_NAME, index=False, float_format="%.6g")
+    grid_rows = [r for r in rows if r.get("status") == "ok" and r[LOAD] == base_load]
+    pd.DataFrame(what_it_takes(grid_rows)).to_csv(Path(folder) / TAKES_NAME, index=False)
+    return rows
+
+
+def judge_rows(rows: list[dict]) -> None:
+    """Fill ``pitch_vs_pd`` and ``met_<target>`` of each ok row (in place), pairing each walk
+    with PD's at the same point."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    pd_at = {r["point"]: r for r in ok if r["controller"] == "pd"}
+    for r in ok:
+        g = {"fell": r["fell"], "crutch_load_mean_bw": r["crutch_load_mean_bw"],
+             "crutch_load_peak_bw": r["crutch_load_peak_bw"], "cop_inside_share": r["cop_inside_share"],
+             "at_limit_share": r["at_limit_share"], "speed_limit_rad_s": r["speed_limit_rad_s"],
+             "peak_speed_rad_s": {r["peak_speed_joint"]: r["peak_speed_rad_s"]} if r["peak_speed_joint"] else {}}
+        p = pd_at.get(r["point"])
+        verdict = judge({"ground": g}, None)
+        if p is not None and r["controller"] != "pd" and not r["fell"] and not p["fell"]:
+            r["pitch_vs_pd"] = r["pitch_rmse_deg"] / p["pitch_rmse_deg"]
+            verdict["vs_pd"] = bool(r["pitch_vs_pd"] <= TARGETS["ratio"])
+        for t in TARGET_NAMES:
+            v = verdict[t]
+            if t not in ("no_fall", "vs_pd") and r["fell"]:
+                v = False
+            r["met_" + t] = v
+
+
+__all__ = ["LOAD", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES", "STEPS", "grid", "judge_rows",
+           "point_data", "run_ground_sweep"]

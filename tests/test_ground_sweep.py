@@ -1,0 +1,111 @@
+"""What the walk on the ground takes (analysis/ground_targets.py, sweep/ground.py,
+``exowalk ground-sweep``): the targets' thresholds, the least point that meets each, the
+pairing with PD, and the command end to end."""
+
+import math
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from exowalk.analysis.ground_targets import SHARE, STEP, TARGET_NAMES, judge, what_it_takes
+from exowalk.joints import JOINTS
+from exowalk.sweep.ground import judge_rows, point_data
+
+
+def _m(fell=False, cm=0.05, cp=0.2, cop=0.995, lim=0.0, spd=2.0, vlim=3.0, rmse=1.0):
+    g = {"fell": fell, "fall_time_s": 7.0 if fell else None, "crutch_load_mean_bw": cm, "crutch_load_peak_bw": cp,
+         "cop_inside_share": cop, "at_limit_share": lim, "peak_speed_rad_s": {"lkp": spd, "lhp": spd / 2},
+         "speed_limit_rad_s": vlim}
+    return {"ground": g, "joints": {j: {"rmse_deg": rmse} for j in JOINTS}}
+
+
+def test_each_target_at_its_threshold():
+    assert all(v for k, v in judge(_m()).items() if k != "vs_pd") and judge(_m())["vs_pd"] is None
+    assert judge(_m(cm=0.10, cp=0.25))["crutch_load"]  # "at most"
+    assert not judge(_m(cm=0.1001))["crutch_load"] and not judge(_m(cp=0.2501))["crutch_load"]
+    assert judge(_m(cop=0.99))["cop_inside"] and not judge(_m(cop=0.9899))["cop_inside"]
+    assert not judge(_m(lim=0.01))["at_limit"] and judge(_m(lim=0.0099))["at_limit"]  # "under 1 %"
+    assert judge(_m(spd=3.0))["peak_speed"] and not judge(_m(spd=3.0001))["peak_speed"]
+    assert not judge(_m(fell=True))["no_fall"]
+    pd_ = _m(rmse=3.0)
+    assert judge(_m(rmse=1.0), pd_)["vs_pd"] and not judge(_m(rmse=1.0001), pd_)["vs_pd"]
+    assert judge(_m(rmse=0.1), _m(fell=True, rmse=3.0))["vs_pd"] is None  # spans differ: not judged
+    assert judge(_m(fell=True, rmse=0.1), pd_)["vs_pd"] is None
+
+
+def _row(share, step, ctl, fell=False, cm=0.05, lim=0.0, rmse=1.0):
+    return {"point": f"{share} {step}", SHARE: share, STEP: step, "controller": ctl, "status": "ok", "fell": fell,
+            "fall_time_s": 5.0 if fell else None, "crutch_load_mean_bw": cm, "crutch_load_peak_bw": 0.2,
+            "cop_inside_share": 0.995, "at_limit_share": lim, "speed_limit_rad_s": 3.0, "peak_speed_rad_s": 2.0,
+            "peak_speed_joint": "lkp", "pitch_rmse_deg": rmse}
+
+
+def test_judge_rows_pairs_with_pd_and_a_fall_meets_nothing_else():
+    rows = [_row(0.0, 0.66, "pd", rmse=9.0), _row(0.0, 0.66, "arc", rmse=2.0),
+            _row(0.3, 0.66, "pd", fell=True, rmse=20.0), _row(0.3, 0.66, "arc", rmse=1.0)]
+    judge_rows(rows)
+    assert rows[1]["pitch_vs_pd"] == pytest.approx(2.0 / 9.0) and rows[1]["met_vs_pd"] is True
+    assert rows[0]["met_vs_pd"] is None  # PD is not compared with itself
+    assert math.isnan(rows[3].get("pitch_vs_pd", math.nan)) and rows[3]["met_vs_pd"] is None  # PD fell there
+    assert rows[2]["met_no_fall"] is False
+    assert all(rows[2]["met_" + t] is False for t in TARGET_NAMES if t not in ("no_fall", "vs_pd"))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([0.0, 0.3, 0.5, 0.7]), st.sampled_from([0.4, 0.5, 0.66]),
+                          st.booleans(), st.floats(0.0, 0.05)), min_size=1, max_size=12))
+def test_what_it_takes_is_the_least_point_that_meets(points):
+    rows = [_row(s, L, "arc", fell=f, lim=lim) for s, L, f, lim in points]
+    judge_rows(rows)
+    out = {r["target"]: r for r in what_it_takes(rows)}
+    for t in ("no_fall", "at_limit"):
+        ok = [r for r in rows if r["met_" + t]]
+        res = out[t]
+        assert res["met"] is bool(ok) and res["points"] == len(rows)
+        if ok:
+            least = min(ok, key=lambda r: (r[SHARE], -r[STEP]))
+            assert res["point"] == f"support {100 * least[SHARE]:.0f} %, L_S {least[STEP]:g} m"
+        else:  # the best point is one of the sweep's
+            assert res["point"] in {f"support {100 * r[SHARE]:.0f} %, L_S {r[STEP]:g} m" for r in rows}
+
+
+def test_point_data_sets_the_initial_step_to_half_the_stride():
+    from exowalk.config import ExowalkConfig, config_from_dict
+
+    base = ExowalkConfig().model_dump(mode="json", exclude_none=True)
+    c = config_from_dict(point_data(base, {SHARE: 0.3, STEP: 0.4}))
+    assert c.gait.step.L_S == 0.4 and c.gait.initial_step.L_S == pytest.approx(0.2)
+    assert c.plant.ground.crutch.weight_support == 0.3
+    assert base["gait"]["step"]["L_S"] == 0.66  # the base is not touched
+
+
+@pytest.mark.slow
+def test_ground_sweep_command_end_to_end(tmp_path):
+    out = tmp_path / "gs"
+    r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(out), "--support", "0,0.6",
+                        "--step", "0.4", "--duration", "2", "--workers", "1"],
+                       capture_output=True, text=True, env={"MPLBACKEND": "Agg", **__import__("os").environ})
+    assert r.returncode == 0, r.stderr
+    df = pd.read_csv(out / "ground_sweep.csv")
+    assert len(df) == 4 and set(df["controller"]) == {"pd", "arc"} and (df["status"] == "ok").all()
+    assert set(df[SHARE]) == {0.0, 0.6} and set(df[STEP]) == {0.4}
+    # the constant support is in the crutch load: at 60 % the mean load is at least 60 % of W
+    assert (df.loc[df[SHARE] == 0.6, "crutch_load_mean_bw"] >= 0.6 - 1e-9).all()
+    takes = pd.read_csv(out / "what_it_takes.csv")
+    assert set(takes["controller"]) == {"pd", "arc"}
+    assert set(takes.loc[takes["controller"] == "arc", "target"]) == set(TARGET_NAMES)
+    assert "What the walk on the ground takes" in r.stdout
+
+
+@pytest.mark.parametrize("args, field", [(["--support", "2"], "--support"), (["--step", "x"], "--step"),
+                                         (["--controllers", "nope"], "--controllers")])
+def test_ground_sweep_bad_arguments_are_one_line_exit_2(tmp_path, args, field):
+    r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(tmp_path / "x"), *args],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().startswith(f"exowalk: error: {field}")
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not (tmp_path / "x").exists()  # nothing is created before the arguments are checked
