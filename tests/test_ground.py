@@ -270,12 +270,14 @@ def test_ground_metrics_on_known_columns():
     cols["cop_x"][:] = 0.01
     cols["cop_y"][:] = 0.1
     cols["cop_x"][:100] = 0.2  # outside the stance foot (half length 0.1375) for 100 of 500 single-support ticks
+    cols["grf_r_z"][:60] = 0.2 * W  # ... 60 of them with the other foot loaded as well (landed early)
     cols["zmp_plan_x"] = np.zeros(n)
     cols["zmp_plan_y"] = np.full(n, 0.1)
     cols["sole_l_x"][500:] = np.linspace(0.0, 0.004, 500)  # slides 4 mm while loaded
     tau = np.zeros((n, 6))
     tau[:, JOINTS.index("lkp")] = 30.0
-    tau[:, JOINTS.index("rkp")] = 50.0  # right foot never loaded: not a stance torque
+    tau[:, JOINTS.index("rkp")] = 50.0
+    tau[100:, JOINTS.index("rkp")] = 55.0  # the right foot is loaded only in the first 60 ticks: not a stance torque
     tm = np.arange(0, n, 10) * 1e-3
     g = ground_metrics(t, cols, tau, JOINTS, support=support, mbzmp=(tm, np.full(len(tm), 0.01), np.full(len(tm), 0.1)),
                        weight_n=W, foot=(0.275, 0.125), torque_limit=np.full(6, 61.7), fell=False,
@@ -283,10 +285,11 @@ def test_ground_metrics_on_known_columns():
     assert g["crutch_load_mean_bw"] == pytest.approx(0.1 + 0.2 / n)
     assert g["crutch_load_peak_bw"] == pytest.approx(0.3)
     assert g["cop_inside_share"] == pytest.approx(400 / 500)
+    assert g["cop_outside_other_loaded_share"] == pytest.approx(60 / 500)
     expect = np.sqrt((100 * 0.2 ** 2 + 900 * 0.01 ** 2) / n) * 1e3
     assert g["cop_vs_zmp_rms_mm"] == pytest.approx(expect)
     assert g["foot_slip_mm"] == pytest.approx(4.0, rel=1e-6)
-    assert g["stance_torque_peak_nm"]["lkp"] == 30.0 and g["stance_torque_peak_nm"]["rkp"] == 0.0
+    assert g["stance_torque_peak_nm"]["lkp"] == 30.0 and g["stance_torque_peak_nm"]["rkp"] == 50.0
     assert g["fell"] is False and g["fall_time_s"] is None and g["at_limit_share"] == 0.0
 
 

@@ -176,3 +176,27 @@ def test_double_support_splits_the_weight_by_the_zmp_between_the_feet():
         assert (tau[kl] - G[kl]) * (1.0 - s) == pytest.approx((tau[kr] - G[kr]) * s, rel=1e-9, abs=1e-9)
         if dy == 0.0:
             assert tau[kl] == pytest.approx(tau[kr], rel=1e-9)
+
+
+@pytest.mark.parametrize("share", [0.0, 0.3, 0.6])
+def test_static_hip_roll_is_the_planners_inverse_dynamics_of_quiet_single_support(share):
+    """The closed form (the gravity moment of everything above the stance hip roll joint) equals
+    the RNEA with the ground wrench on the stance foot, at the zero posture, for either stance leg
+    and a constant support share; and for equal legs it is g M d (d half the hip spacing)."""
+    from exowalk.planning.drive_limits import static_hip_roll
+
+    cfg = ExowalkConfig()
+    wm = walking_model_for(cfg)
+    z = np.zeros((1, 6))
+    d = 0.5 * cfg.body.hip_spacing
+    for side, support, col in (("l", 1, JOINTS.index("lhr")), ("r", -1, JOINTS.index("rhr"))):
+        m = {"pelvis": np.array([[0.0, 0.0, 0.95]]), "pelvis_vel": np.zeros((1, 3)), "pelvis_acc": np.zeros((1, 3)),
+             "q": z, "dq": z, "ddq": z, "support": np.array([support])}
+        tau = stance_torques(wm, m, np.zeros((1, 2)), np.zeros((1, 2, 2)), support_share=share)[0]
+        bound = static_hip_roll(wm, 61.7, share, side)
+        assert abs(tau[col]) == pytest.approx(bound["with_support_nm"], rel=1e-9, abs=1e-9)
+        assert bound["torque_nm"] == pytest.approx(9.81 * wm.mass * d, rel=1e-12)
+        assert bound["with_support_nm"] == pytest.approx((1.0 - share) * bound["torque_nm"], rel=1e-12)
+    # the least share that fits the drive: exactly at the limit there
+    b = static_hip_roll(wm, 61.7)
+    assert static_hip_roll(wm, 61.7, b["share_needed"])["with_support_nm"] == pytest.approx(61.7, rel=1e-12)

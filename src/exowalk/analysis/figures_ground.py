@@ -164,7 +164,9 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
     cells = []
     for m in ms.values():
         v = m["ground"]["cop_inside_share"]
-        cells.append(f"{_fmt_share(v)} ({verdict(v is not None and v >= TARGETS['cop_inside'])})")
+        o = m["ground"].get("cop_outside_other_loaded_share")
+        cells.append(f"{_fmt_share(v)} ({verdict(v is not None and v >= TARGETS['cop_inside'])})"
+                     + ("" if o is None else f"; outside with the other foot loaded too: {_fmt_share(o)}"))
     rows.append(["CoP inside the stance foot >= 99 % of single support", *cells])
     cells = []
     for m in ms.values():
@@ -246,6 +248,26 @@ def takes_table(csv: str | Path) -> Table:
                  ["controller", "target (issue 9)", "verdict", "point", "measured there"], rows)
 
 
+def hip_roll_note(cfg) -> str:
+    """One sentence: the hip roll torque quiet single support needs, against the drive's limit
+    (:func:`~exowalk.planning.drive_limits.static_hip_roll`)."""
+    from exowalk.model.drive import drive_params
+    from exowalk.planning.drive_limits import static_hip_roll, walking_model_for
+
+    wm = walking_model_for(cfg)
+    if wm is None:
+        return ""
+    lim = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+    b = static_hip_roll(wm, lim)
+    return (f"Why the drives need the crutches: standing still on one leg, with the pelvis upright and the legs under "
+            f"the hips, the stance hip roll holds everything above it at {100 * b['lever_m']:.0f} cm, "
+            f"{b['torque_nm']:.1f} N m (g M d; the planner's inverse dynamics gives the same, tested) against "
+            f"the drive's {lim:.1f} N m, whatever the stride or the foot placement; a constant crutch support of "
+            f"at least {100 * b['share_needed']:.1f} % of the weight brings it within the drive (plan.json "
+            f"drive_limits.hip_roll_static). The walking plan needs more, about 120 N m: its swing foot keeps to its "
+            f"own line while the pelvis sways over the stance foot, so the swing leg slants away from the stance hip.")
+
+
 def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
                     note: list[str] | None = None, sweep_csv: str | Path | None = None) -> list[Section]:
     """The "Walking on the ground" section for the runs ``{name: folder}``; PNGs beside each
@@ -273,7 +295,7 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
         "touch-down (gait.landing_speed), the ankles hold the sole level (ankle_rest = foot_flat) and the "
         "crutch spring carries 75 % of the weight at the fall distance (load_at_fall: the softest with which "
         "the model-designed ARC walks 50 s). See docs/interpretation.md, \"Walking on the ground\".",
-        *(note or []),
+        *(n for n in (note or []) if n),
     ]
     tables = [Table("Issue 9's targets on the ground (default config)", header, target_rows(runs))]
     if sweep_csv is not None and Path(sweep_csv).is_file():
@@ -284,4 +306,5 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
     return [Section("Walking on the ground", text=text, figures=figs, tables=tables)]
 
 
-__all__ = ["JOINTS", "ground_figures", "ground_sections", "sweep_table", "takes_table", "target_rows"]
+__all__ = ["JOINTS", "ground_figures", "ground_sections", "hip_roll_note", "sweep_table", "takes_table",
+           "target_rows"]

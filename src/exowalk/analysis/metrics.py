@@ -137,6 +137,9 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
     - ``cop_inside_share``: over the plan's single support (``support = +-1``), the share of
       ticks whose CoP lies in the stance sole's rectangle (``foot`` = length, width, centred
       on the measured sole; a missing CoP counts as outside);
+    - ``cop_outside_other_loaded_share``: of the same ticks, those outside the stance sole while
+      the other foot carries more than ``load_share`` W as well (a touch-down earlier or a
+      lift-off later than planned: not a CoP that left the only loaded sole);
     - ``cop_vs_zmp_rms_mm``: RMS distance of the CoP from the planned (LIPM) ZMP;
       ``cop_vs_mbzmp_rms_mm``: from the plan's multibody ZMP (``mbzmp`` = its t, x, y);
     - ``foot_slip_mm``: the largest horizontal travel of a sole's centre within one loaded
@@ -177,6 +180,9 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
         for a, b in _contact_segments(loaded[s]):
             p = sole[s][a:b]
             slip = max(slip, float(np.max(np.linalg.norm(p - p[0], axis=1))))
+    # the plan's single support while the other foot carries load too: the walk's own double support
+    # came earlier (touch-down) or lasted longer (lift-off) than planned; the CoP then lies between the feet
+    other_loaded = np.where(sup > 0, loaded["r"], loaded["l"]) & single
     peaks = {}
     for i, j in enumerate(joints):
         m = loaded["l" if j.startswith("l") else "r"]
@@ -190,6 +196,8 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
         "fall_time_s": float(fall_time_s) if fell else None,
         "fall_reason": fall_reason if fell else None,
         "cop_inside_share": float(inside[single].mean()) if single.any() else None,
+        "cop_outside_other_loaded_share": (float((single & ~inside & other_loaded).sum() / single.sum())
+                                           if single.any() else None),
         "cop_vs_zmp_rms_mm": rms(cop[ok] - zp[ok]),
         "cop_vs_mbzmp_rms_mm": rms(e_mb),
         "foot_slip_mm": 1e3 * slip,

@@ -114,7 +114,7 @@ def reproduce(
         sections[0].tables[0].rows += claim_rows
         results = {**results, "arc-model": compared["arc"]}
     if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
-        from exowalk.analysis.figures_ground import ground_sections
+        from exowalk.analysis.figures_ground import ground_sections, hip_roll_note
         from exowalk.cli.simulate_cmd import best_arc, walk_on_ground
         from exowalk.sweep.ground import REPORT_SHARES, REPORT_STEPS, RULE_POINTS, run_ground_sweep
 
@@ -130,7 +130,8 @@ def reproduce(
                              RULE_POINTS if names[1] == "arc" else (), duration=duration, seed=seed,
                              echo=typer.echo)
             sections += ground_sections({n: folder / "ground" / n for n in names}, folder, note=[
-                f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]})."],
+                f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]}).",
+                hip_roll_note(ground_cfg)],
                 sweep_csv=folder / "ground" / "ground_sweep.csv")
         except ExowalkError as err:  # e.g. no plan the drives can execute on the ground
             typer.echo(f"walking on the ground: not run: {err}", err=True)

@@ -159,6 +159,38 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
+def static_hip_roll(wm, limit_nm: float, share: float = 0.0, side: str = "l") -> dict:
+    """The hip roll torque of quiet single support on ``side``'s leg, in closed form.
+
+    Everything above the stance hip roll joint (the pelvis frame, the head-arms-trunk, the other
+    leg) reaches the world only through that joint, so in a static posture the joint carries the
+    gravity moment of that subsystem about its axis, ``tau = g sum_b m_b (y_h - y_b)`` over the
+    bodies ``b`` not below the joint; the foot placement, the stride and the ankle do not enter.
+    Evaluated at the zero posture (pelvis upright, both legs straight under their hips, the swing
+    leg hanging on its own hip line): the pelvis and trunk act at ``d`` (half the hip spacing), the
+    swing leg at ``2 d``, which sums to ``g M d`` for legs of equal mass, the lever of the whole body
+    held on one hip. A constant upward support ``share M g`` at the pelvis origin takes
+    ``share M g |y_h|`` off it; ``share_needed`` is the least share that brings it to ``limit_nm``.
+    Returns ``torque_nm`` (no support), ``with_support_nm``, ``lever_m`` (``tau / (M g)``),
+    ``share_needed``, ``limit_nm``."""
+    import pinocchio as pin
+
+    model = wm.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    j = model.getJointId(f"{side}hr")
+    below = set(model.subtrees[j])
+    y_h = float(data.oMi[j].translation[1])
+    g = float(-model.gravity.linear[2])
+    M = float(sum(inn.mass for inn in model.inertias))
+    moment = sum(model.inertias[b].mass * (y_h - float((data.oMi[b] * model.inertias[b].lever)[1]))
+                 for b in range(1, model.njoints) if b not in below)
+    tau = abs(g * moment)
+    relief = M * g * abs(y_h)
+    return {"torque_nm": tau, "with_support_nm": max(tau - share * relief, 0.0), "lever_m": tau / (M * g),
+            "share_needed": max(0.0, (tau - limit_nm) / relief), "limit_nm": float(limit_nm)}
+
+
 def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
     """Peak drive torque per joint (RNEA + friction) on the plan's coarse grid."""
     from exowalk.model.drive import drive_params
@@ -437,6 +469,14 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     return plan
 
 
+def _hip_roll(cfg, d, share: float) -> dict | None:
+    wm = walking_model_for(cfg)
+    if wm is None:
+        return None
+    c = JOINTS.index("lhr")
+    return static_hip_roll(wm, float(d.torque_limit[c]), share)
+
+
 def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct) -> None:
     meta = plan.meta
     share = float(getattr(getattr(getattr(cfg.plant, "ground", None), "crutch", None), "weight_support", 0.0))
@@ -451,6 +491,7 @@ def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over
         "peak_torque": torques,
         "torque_feasible": None if torques is None else not over_torque,
         "torque_violations": over_torque,
+        "hip_roll_static": _hip_roll(cfg, d, share) if torques is not None else None,
         "retimed": notes,
         "gait": {"stretch": run.gait.stretch, "weight_shift": run.gait.weight_shift,
                  "initial_step_T_S": run.gait.initial_step.T_S},

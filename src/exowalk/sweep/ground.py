@@ -14,7 +14,8 @@ Files (``folder``):
 - ``ground_sweep.csv``: one row per point and controller: ``point``, the three crutch/step
   paths, ``controller``, ``status``/``error``, ``fell``, ``fall_time_s``, ``fall_reason``,
   ``duration_s``, ``crutch_load_mean_bw``, ``crutch_load_peak_bw``, ``cop_inside_share``,
-  ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``, ``speed_limit_rad_s``,
+  ``cop_outside_other_loaded_share``, ``at_limit_share``, ``peak_speed_rad_s`` and
+  ``peak_speed_joint``, ``speed_limit_rad_s``,
   ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD at the same point when
   neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the planner's inverse
   dynamics, the support share included), ``torque_limit_nm``, then ``met_<target>`` for the
@@ -119,7 +120,9 @@ def _row(res: dict, point: dict) -> dict:
     row.update(fell=bool(g["fell"]), fall_time_s=g["fall_time_s"], fall_reason=g["fall_reason"] or "",
                duration_s=g["fall_time_s"] if g["fell"] else res.get("duration"),
                crutch_load_mean_bw=g["crutch_load_mean_bw"], crutch_load_peak_bw=g["crutch_load_peak_bw"],
-               cop_inside_share=g["cop_inside_share"], at_limit_share=g["at_limit_share"],
+               cop_inside_share=g["cop_inside_share"],
+               cop_outside_other_loaded_share=g.get("cop_outside_other_loaded_share"),
+               at_limit_share=g["at_limit_share"],
                peak_speed_rad_s=spd, peak_speed_joint=j, speed_limit_rad_s=g.get("speed_limit_rad_s"),
                grf_peak_bw=max((g.get("grf_peak_bw") or {"-": math.nan}).values()),
                pitch_rmse_deg=pitch_rmse(m), pitch_vs_pd=math.nan,
