@@ -286,6 +286,9 @@ def test_ground_metrics_on_known_columns():
     assert g["crutch_load_peak_bw"] == pytest.approx(0.3)
     assert g["cop_inside_share"] == pytest.approx(400 / 500)
     assert g["cop_outside_other_loaded_share"] == pytest.approx(60 / 500)
+    # the walk's own single support: ticks 60..999 (the right foot unloaded); 40 of them off the sole
+    assert g["cop_margin_share"] == pytest.approx(900 / 940)
+    assert g["cop_margin_p01_mm"] == pytest.approx(1e3 * (0.1375 - 0.2))
     expect = np.sqrt((100 * 0.2 ** 2 + 900 * 0.01 ** 2) / n) * 1e3
     assert g["cop_vs_zmp_rms_mm"] == pytest.approx(expect)
     assert g["foot_slip_mm"] == pytest.approx(4.0, rel=1e-6)

@@ -166,7 +166,10 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
         v = m["ground"]["cop_inside_share"]
         o = m["ground"].get("cop_outside_other_loaded_share")
         cells.append(f"{_fmt_share(v)} ({verdict(v is not None and v >= TARGETS['cop_inside'])})"
-                     + ("" if o is None else f"; outside with the other foot loaded too: {_fmt_share(o)}"))
+                     + ("" if o is None else f"; outside with the other foot loaded too: {_fmt_share(o)}")
+                     + ("" if m["ground"].get("cop_margin_share") is None else
+                        f"; in the walk's own single support >= 5 mm inside the sole: "
+                        f"{100 * m['ground']['cop_margin_share']:.2f} %"))
     rows.append(["CoP inside the stance foot >= 99 % of single support", *cells])
     cells = []
     for m in ms.values():

@@ -126,6 +126,9 @@ def _contact_segments(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(d[::2], d[1::2]))
 
 
+COP_MARGIN = 0.005  # m: a CoP this far inside every edge of its sole is not rolling the foot
+
+
 def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, support: np.ndarray, mbzmp: tuple,
                    weight_n: float, foot: tuple[float, float], torque_limit: np.ndarray, fell: bool,
                    fall_time_s: float, fall_reason: str, crutch: dict, dq: np.ndarray | None = None,
@@ -140,6 +143,10 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
     - ``cop_outside_other_loaded_share``: of the same ticks, those outside the stance sole while
       the other foot carries more than ``load_share`` W as well (a touch-down earlier or a
       lift-off later than planned: not a CoP that left the only loaded sole);
+    - ``cop_margin_share``: over the walk's own single support (one sole above ``load_share`` W,
+      the other below), the share of ticks whose CoP lies at least ``COP_MARGIN`` (5 mm) inside
+      every edge of the loaded sole (the foot lies flat, it is not rolling over an edge);
+      ``cop_margin_p01_mm``: the 1 % quantile of that distance;
     - ``cop_vs_zmp_rms_mm``: RMS distance of the CoP from the planned (LIPM) ZMP;
       ``cop_vs_mbzmp_rms_mm``: from the plan's multibody ZMP (``mbzmp`` = its t, x, y);
     - ``foot_slip_mm``: the largest horizontal travel of a sole's centre within one loaded
@@ -183,6 +190,13 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
     # the plan's single support while the other foot carries load too: the walk's own double support
     # came earlier (touch-down) or lasted longer (lift-off) than planned; the CoP then lies between the feet
     other_loaded = np.where(sup > 0, loaded["r"], loaded["l"]) & single
+    # the walk's own single support (one sole loaded): is the CoP clear of the sole's edges (not rolling)?
+    margins = []
+    for s, o in (("l", "r"), ("r", "l")):
+        only = loaded[s] & ~loaded[o] & np.isfinite(cop).all(axis=1)
+        e = np.abs(cop[only] - sole[s][only])
+        margins.append(np.minimum(0.5 * foot[0] - e[:, 0], 0.5 * foot[1] - e[:, 1]))
+    margin = np.concatenate(margins)
     peaks = {}
     for i, j in enumerate(joints):
         m = loaded["l" if j.startswith("l") else "r"]
@@ -198,6 +212,8 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
         "cop_inside_share": float(inside[single].mean()) if single.any() else None,
         "cop_outside_other_loaded_share": (float((single & ~inside & other_loaded).sum() / single.sum())
                                            if single.any() else None),
+        "cop_margin_share": float(np.mean(margin >= COP_MARGIN)) if len(margin) else None,
+        "cop_margin_p01_mm": float(1e3 * np.quantile(margin, 0.01)) if len(margin) else None,
         "cop_vs_zmp_rms_mm": rms(cop[ok] - zp[ok]),
         "cop_vs_mbzmp_rms_mm": rms(e_mb),
         "foot_slip_mm": 1e3 * slip,

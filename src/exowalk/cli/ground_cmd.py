@@ -54,21 +54,15 @@ def ground_sweep_cmd(
     from rich.table import Table
 
     from exowalk.analysis.ground_targets import what_it_takes
-    from exowalk.control.registry import names
     from exowalk.sweep import ground as gs
+    from exowalk.sweep.grid import parse_controllers
     from exowalk.sweep.runner import check_backend
 
     cfg = get_config(config)
     check_duration(duration)
     shares = _floats(support, gs.SHARES, "--support", 0.0, 1.0)
     steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
-    names_ = tuple(c.strip() for c in controllers.split(",") if c.strip())
-    if not names_:
-        raise ExowalkError("--controllers", "no controller named")
-    known = names()
-    for c in names_:
-        if c not in known:
-            raise ExowalkError("--controllers", f"unknown controller {c!r}; known: {', '.join(known)}")
+    names_ = parse_controllers(controllers)
     check_backend("process", workers)
     folder = out_dir(out)
     rows = gs.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,

@@ -33,13 +33,15 @@ def ground_summary(m: dict) -> str:
     """One line of the ``ground`` metrics."""
     g = m["ground"]
     fall = f"FELL at {g['fall_time_s']:.2f} s ({g['fall_reason']})" if g["fell"] else "no fall"
-    inside = "-" if g["cop_inside_share"] is None else f"{100 * g['cop_inside_share']:.1f} %"
-    other = g.get("cop_outside_other_loaded_share")
-    if other is not None:
-        inside += f" (outside with the other foot loaded too: {100 * other:.1f} %)"
+    cop = "-" if g["cop_inside_share"] is None else f"{100 * g['cop_inside_share']:.1f} %"
+    cop += " of the plan's single support"
+    if g.get("cop_outside_other_loaded_share") is not None:
+        cop += f" ({100 * g['cop_outside_other_loaded_share']:.1f} % outside while the other foot is loaded too)"
+    if g.get("cop_margin_share") is not None:
+        cop += f", >= 5 mm inside the loaded sole {100 * g['cop_margin_share']:.2f} % of the walk's own single support"
     return (f"ground: {fall}; crutch load mean {100 * g['crutch_load_mean_bw']:.1f} % / peak "
-            f"{100 * g['crutch_load_peak_bw']:.1f} % of the weight; CoP inside the stance foot {inside} of single "
-            f"support; torque at the limit on {100 * g['at_limit_share']:.2f} % of ticks")
+            f"{100 * g['crutch_load_peak_bw']:.1f} % of the weight; CoP inside the stance foot {cop}; "
+            f"torque at the limit on {100 * g['at_limit_share']:.2f} % of ticks")
 
 
 def best_arc(results: dict) -> str:

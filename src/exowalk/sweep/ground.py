@@ -14,7 +14,7 @@ Files (``folder``):
 - ``ground_sweep.csv``: one row per point and controller: ``point``, the three crutch/step
   paths, ``controller``, ``status``/``error``, ``fell``, ``fall_time_s``, ``fall_reason``,
   ``duration_s``, ``crutch_load_mean_bw``, ``crutch_load_peak_bw``, ``cop_inside_share``,
-  ``cop_outside_other_loaded_share``, ``at_limit_share``, ``peak_speed_rad_s`` and
+  ``cop_outside_other_loaded_share``, ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and
   ``peak_speed_joint``, ``speed_limit_rad_s``,
   ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD at the same point when
   neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the planner's inverse
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import copy
 import math
-import time
 from pathlib import Path
 
 from exowalk.analysis.ground_targets import (
@@ -78,34 +77,29 @@ def point_data(base: dict, point: dict) -> dict:
     return d
 
 
+def _walk(job: dict) -> dict:
+    from exowalk.config import config_from_dict
+    from exowalk.control.registry import make_controller
+    from exowalk.planning import plan_gait
+    from exowalk.sim.loop import simulate
+
+    cfg = config_from_dict(job["config"])
+    plan = plan_gait(cfg)
+    log = simulate(cfg, make_controller(job["controller"], cfg, plan.trajectory), plan.trajectory,
+                   duration=job.get("duration"), seed=job.get("seed"), plan=plan)
+    m = log.metrics()
+    torques = plan.meta["drive_limits"].get("peak_torque") or {}
+    worst = max(torques, key=lambda j: torques[j]["peak_nm"]) if torques else None
+    return {"metrics": {"joints": m["joints"], "ground": m["ground"]}, "plan_torque_joint": worst,
+            "plan_torque_peak_nm": torques[worst]["peak_nm"] if worst else math.nan,
+            "torque_limit_nm": torques[worst]["limit_nm"] if worst else math.nan}
+
+
 def _job(job: dict) -> dict:
     """One walk on the ground (a ``run_jobs`` job function): never raises."""
-    wall0 = time.perf_counter()
-    out = {"job": job["job"], "params": job["params"], "controller": job["controller"]}
-    try:
-        from exowalk.config import config_from_dict
-        from exowalk.control.registry import make_controller
-        from exowalk.planning import plan_gait
-        from exowalk.sim.loop import simulate
+    from exowalk.sweep.runner import guarded
 
-        cfg = config_from_dict(job["config"])
-        plan = plan_gait(cfg)
-        log = simulate(cfg, make_controller(job["controller"], cfg, plan.trajectory), plan.trajectory,
-                       duration=job.get("duration"), seed=job.get("seed"), plan=plan)
-        m = log.metrics()
-        torques = plan.meta["drive_limits"].get("peak_torque") or {}
-        worst = max(torques, key=lambda j: torques[j]["peak_nm"]) if torques else None
-        out.update(status="ok", error="", metrics={"joints": m["joints"], "ground": m["ground"]},
-                   plan_torque_joint=worst,
-                   plan_torque_peak_nm=torques[worst]["peak_nm"] if worst else math.nan,
-                   torque_limit_nm=torques[worst]["limit_nm"] if worst else math.nan)
-    except Exception as err:  # noqa: BLE001 - a failing point is a row, not the sweep's end
-        from exowalk.errors import ExowalkError
-
-        out.update(status="error", error=(str(err) if isinstance(err, ExowalkError)
-                                          else f"{type(err).__name__}: {err}").replace("\n", " ")[:500])
-    out["wall_s"] = time.perf_counter() - wall0
-    return out
+    return guarded(job, _walk)
 
 
 def _row(res: dict, point: dict) -> dict:
@@ -122,6 +116,7 @@ def _row(res: dict, point: dict) -> dict:
                crutch_load_mean_bw=g["crutch_load_mean_bw"], crutch_load_peak_bw=g["crutch_load_peak_bw"],
                cop_inside_share=g["cop_inside_share"],
                cop_outside_other_loaded_share=g.get("cop_outside_other_loaded_share"),
+               cop_margin_share=g.get("cop_margin_share"),
                at_limit_share=g["at_limit_share"],
                peak_speed_rad_s=spd, peak_speed_joint=j, speed_limit_rad_s=g.get("speed_limit_rad_s"),
                grf_peak_bw=max((g.get("grf_peak_bw") or {"-": math.nan}).values()),

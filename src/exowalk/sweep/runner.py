@@ -83,20 +83,15 @@ def summarize(metrics: dict) -> dict:
     return {"joints": joints, "mean": mean}
 
 
-def run_job(job: dict) -> dict:
-    """Plan (cached), simulate and measure one job; never raises (errors are returned)."""
+def guarded(job: dict, measure: Callable[[dict], dict]) -> dict:
+    """``job``'s result: its ``job``, ``params``, ``controller``, ``status`` "ok" and the fields
+    ``measure(job)`` returns, or, when it raises, ``status`` "error" with the error's text (and
+    where it came from, for a bug); ``wall_s`` either way. Never raises: one failing job is a
+    result, not the sweep's end."""
     wall0 = time.perf_counter()
     out = {"job": job["job"], "params": job["params"], "controller": job["controller"]}
     try:
-        from exowalk.config import config_from_dict
-        from exowalk.control.registry import make_controller
-        from exowalk.sim.loop import simulate
-
-        cfg = config_from_dict(job["config"])
-        traj = _plan(cfg)
-        ctrl = make_controller(job["controller"], cfg, traj)
-        log = simulate(cfg, ctrl, traj, duration=job.get("duration"), seed=None)
-        out.update(status="ok", error="", sim_s=float(log.duration), **summarize(log.metrics()))
+        out.update(status="ok", error="", **measure(job))
     except Exception as err:  # noqa: BLE001 - a failing job is a result, not the sweep's end
         text = str(err) if isinstance(err, ExowalkError) else f"{type(err).__name__}: {err}"
         tb = traceback.extract_tb(err.__traceback__)
@@ -105,6 +100,23 @@ def run_job(job: dict) -> dict:
         out.update(status="error", error=(text + where).replace("\n", " ")[:500])
     out["wall_s"] = time.perf_counter() - wall0
     return out
+
+
+def _track(job: dict) -> dict:
+    from exowalk.config import config_from_dict
+    from exowalk.control.registry import make_controller
+    from exowalk.sim.loop import simulate
+
+    cfg = config_from_dict(job["config"])
+    traj = _plan(cfg)
+    ctrl = make_controller(job["controller"], cfg, traj)
+    log = simulate(cfg, ctrl, traj, duration=job.get("duration"), seed=None)
+    return {"sim_s": float(log.duration), **summarize(log.metrics())}
+
+
+def run_job(job: dict) -> dict:
+    """Plan (cached), simulate and measure one job; never raises (errors are returned)."""
+    return guarded(job, _track)
 
 
 def _start_method() -> str:
