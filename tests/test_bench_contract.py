@@ -10,7 +10,8 @@ import pytest
 
 DESIGN_KEYS = ["plan_50s_ms", "plan_steps_ms", "arc_step_us_p50", "arc_step_us_p99",
                "sim_realtime_factor", "sim_vs_bare_mujoco", "loop_lateness_us_p99",
-               "loop_lateness_us_p999", "loop_overruns", "tune_s", "arc_model_step_us_p99"]
+               "loop_lateness_us_p999", "loop_overruns", "tune_s", "arc_model_step_us_p99",
+               "sim_ground_realtime_factor", "sim_ground_1ms_realtime_factor"]
 
 
 @pytest.mark.slow

@@ -19,7 +19,10 @@ contact-rich: soles on the floor, crutches, the ground log and metrics), PD over
 the crutch spring stiff enough that the walk lasts (``plant.ground.crutch.load_at_fall = 1``;
 with the default spring PD falls within 5 s, docs/interpretation.md); ``sim_ground_duration_s``
 is what was simulated (less after a fall), ``sim_ground_vs_bare_mujoco`` the ratio to the
-bare ``mj_step`` loop on the ground model standing.
+bare ``mj_step`` loop on the ground model standing. ``sim_ground_1ms_realtime_factor`` (and
+``_us_per_tick``, ``_fell``): the same walk with ``plant.timestep = 0.001`` (one MuJoCo step per
+control period instead of two; the contact's 5 ms time constant still spans 5 steps; on the
+default ARC walk the ground metrics agree with 0.5 ms to 0.5 %, docs/interpretation.md).
 """
 
 from __future__ import annotations
@@ -78,13 +81,17 @@ def simulate_cli(quick: bool = False) -> dict:
             "simulate_cli_50s_cold_s": cold, "simulate_cli_cold_vs_bare_mujoco": cold / bare}
 
 
-def ground(quick: bool = False) -> dict:
-    """``sim_ground_realtime_factor`` and its companions (see the module docstring)."""
+def ground(quick: bool = False, timestep: float | None = None, prefix: str = "sim_ground") -> dict:
+    """``sim_ground_realtime_factor`` and its companions (see the module docstring); with
+    ``timestep`` the MuJoCo step of that run (``plant.timestep``), keys ``prefix_*``."""
     from exowalk.config import config_from_dict
     from exowalk.planning import plan_gait
     from exowalk.sim.ground import GroundPlant
 
-    cfg = config_from_dict({"plant": {"condition": "ground", "ground": {"crutch": {"load_at_fall": 1.0}}}})
+    plant = {"condition": "ground", "ground": {"crutch": {"load_at_fall": 1.0}}}
+    if timestep is not None:
+        plant["timestep"] = timestep
+    cfg = config_from_dict({"plant": plant})
     duration = 10.0 if quick else 50.0
     repeats = 1 if quick else 2
     plan = plan_gait(cfg)
@@ -93,6 +100,9 @@ def ground(quick: bool = False) -> dict:
     logs = [simulate(cfg, make_controller("pd", cfg, traj), traj, duration=duration, plan=plan) for _ in range(repeats)]
     best = min(logs, key=lambda lg: lg.wall_s / lg.duration)
     n = int(round(best.duration * cfg.control.rate_hz))
+    if timestep is not None:
+        return {f"{prefix}_realtime_factor": best.realtime_factor, f"{prefix}_us_per_tick": best.wall_s / n * 1e6,
+                f"{prefix}_fell": bool(best.ground_metrics()["fell"])}
     t = np.arange(2) * 1e-3
     from exowalk.sim.ground import pelvis_table
 
@@ -137,5 +147,6 @@ def run(quick: bool = False) -> dict:
         "sim_bare_mujoco_us_per_tick": bare / n * 1e6,
         "sim_duration_s": duration,
         **ground(quick),
+        **ground(quick, timestep=0.001, prefix="sim_ground_1ms"),
         **simulate_cli(quick),
     }

@@ -130,12 +130,16 @@ def ground_description(cfg: ExowalkConfig) -> Description:
                                floating=True)
 
 
+_J = {j: JOINTS.index(j) for j in JOINTS}
+
+
 def flat_foot_ankles(q: np.ndarray) -> np.ndarray:
     """Ankle angles (lap, lar, rap, rar) that put both soles flat for an upright pelvis and
-    joint angles ``q`` (exowalk order): q_ap = q_kp - q_hp, q_ar = -q_hr."""
+    joint angles ``q`` (exowalk order; (6,) or a path (n, 6) -> (4,) or (n, 4)):
+    q_ap = q_kp - q_hp, q_ar = -q_hr."""
     q = np.asarray(q, float)
-    i = {j: JOINTS.index(j) for j in JOINTS}
-    return np.array([q[i["lkp"]] - q[i["lhp"]], -q[i["lhr"]], q[i["rkp"]] - q[i["rhp"]], -q[i["rhr"]]])
+    return np.stack([q[..., _J["lkp"]] - q[..., _J["lhp"]], -q[..., _J["lhr"]], q[..., _J["rkp"]] - q[..., _J["rhp"]],
+                     -q[..., _J["rhr"]]], axis=-1)
 
 
 ANKLES = ("lap", "lar", "rap", "rar")

@@ -117,7 +117,7 @@ class GroundPlant(MujocoPlant):
                 self._arate = np.zeros((self.n_rows, 4))
             else:
                 qref = np.asarray(joint_path, float)
-                self._arest = np.ascontiguousarray(np.stack([flat_foot_ankles(r) for r in qref]))
+                self._arest = np.ascontiguousarray(flat_foot_ankles(qref))
                 dt_c = 1.0 / cfg.control.rate_hz
                 self._arate = np.ascontiguousarray(np.gradient(self._arest, dt_c, axis=0) if len(qref) > 2
                                                    else np.zeros_like(self._arest))
