@@ -75,8 +75,9 @@ def test_what_it_takes_is_the_least_point_that_meets(points):
 
 def test_point_data_sets_the_initial_step_to_half_the_stride():
     from exowalk.config import ExowalkConfig, config_from_dict
+    from exowalk.sweep.grid import config_data
 
-    base = ExowalkConfig().model_dump(mode="json", exclude_none=True)
+    base = config_data(ExowalkConfig())
     c = config_from_dict(point_data(base, {SHARE: 0.3, STEP: 0.4}))
     assert c.gait.step.L_S == 0.4 and c.gait.initial_step.L_S == pytest.approx(0.2)
     assert c.plant.ground.crutch.weight_support == 0.3

@@ -61,19 +61,17 @@ def grid(shares=SHARES, steps=STEPS) -> list[dict]:
 
 
 def point_data(base: dict, point: dict) -> dict:
-    """The config dict of ``point`` over ``base`` (a validated config's dict); setting
-    ``STEP`` also sets the initial step to half of it."""
+    """The config dict of ``point`` over ``base`` (:func:`exowalk.sweep.grid.config_data` of a
+    validated config); setting ``STEP`` also sets the initial step to half of it."""
+    from exowalk.sweep.grid import _set
+
     d = copy.deepcopy(base)
     for path, value in point.items():
         if path == "controller":
             continue
-        cur = d
-        *head, last = path.split(".")
-        for k in head:
-            cur = cur.setdefault(k, {})
-        cur[last] = value
+        _set(d, path.split("."), value)
         if path == STEP:
-            d.setdefault("gait", {}).setdefault("initial_step", {})["L_S"] = 0.5 * float(value)
+            _set(d, ["gait", "initial_step", "L_S"], 0.5 * float(value))
     return d
 
 
@@ -134,10 +132,11 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     docstring's files to ``folder``; return the rows."""
     import pandas as pd
 
+    from exowalk.sweep.grid import config_data
     from exowalk.sweep.runner import run_jobs
 
     base_cfg = cfg.model_copy(update={"plant": cfg.plant.model_copy(update={"condition": "ground"})})
-    base = base_cfg.model_dump(mode="json", exclude_none=True)
+    base = config_data(base_cfg)
     base_load = float(base_cfg.plant.ground.crutch.load_at_fall)
     base_step = float(base_cfg.gait.step.L_S)
     points: list[tuple[dict, list[str]]] = [(p, list(controllers)) for p in grid(shares, steps)]
