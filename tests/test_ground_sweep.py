@@ -110,3 +110,12 @@ def test_ground_sweep_bad_arguments_are_one_line_exit_2(tmp_path, args, field):
     assert r.returncode == 2 and r.stderr.strip().startswith(f"exowalk: error: {field}")
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     assert not (tmp_path / "x").exists()  # nothing is created before the arguments are checked
+
+
+def test_extra_points_are_listed_but_not_what_it_takes():
+    """A rule point (another crutch spring) that meets a target does not answer for the grid."""
+    rows = [_row(0.0, 0.66, "arc", cm=0.2), {**_row(0.0, 0.66, "arc", cm=0.05), "grid": False, "point": "soft"}]
+    judge_rows(rows)
+    assert rows[1]["met_crutch_load"] is True
+    res = {r["target"]: r for r in what_it_takes(rows)}["crutch_load"]
+    assert res["met"] is False and res["points"] == 1

@@ -13,6 +13,8 @@ The Python API is the names of ``__all__``, one per step of that flow::
     log = exowalk.simulate(cfg, ctrl, plan.trajectory, duration=10.0)   # the plant of eq. 14
     m = log.metrics()                                # MAE / RMSE per joint (Fig. 16)
     exowalk.write_log(log, "out/arc")                # log.csv + metrics.json
+    rows = exowalk.run_ground_sweep(cfg, "out/takes", shares=(0.0, 0.6), steps=(0.4,))  # on the ground
+    exowalk.what_it_takes(rows)                      # per target: the least crutch support that meets it
 
 Importing ``exowalk`` is cheap: the names are resolved on first use (a module
 ``__getattr__``), so MuJoCo, Pinocchio, numba and pandas load only when a function that needs
@@ -68,6 +70,9 @@ _LAZY: dict[str, tuple[str, str]] = {
     "tracking_metrics": ("exowalk.analysis.metrics", "tracking_metrics"),
     "mae_deg": ("exowalk.analysis.metrics", "mae_deg"),
     "rmse_deg": ("exowalk.analysis.metrics", "rmse_deg"),
+    # the walk on the ground: what it takes (issue 9)
+    "run_ground_sweep": ("exowalk.sweep.ground", "run_ground_sweep"),
+    "what_it_takes": ("exowalk.analysis.ground_targets", "what_it_takes"),
     # files
     "write_plan": ("exowalk.planning.io", "write_plan"),
     "write_log": ("exowalk.sim.log", "write_log"),
@@ -113,10 +118,12 @@ __all__ = [
     "plant_model",
     "rmse_deg",
     "run_comparison",
+    "run_ground_sweep",
     "simulate",
     "to_mjcf",
     "to_urdf",
     "tracking_metrics",
+    "what_it_takes",
     "write_log",
     "write_plan",
 ]
@@ -138,6 +145,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # for type checkers and IDEs; nothing is imported at run time
+    from exowalk.analysis.ground_targets import what_it_takes
     from exowalk.analysis.metrics import mae_deg, rmse_deg, tracking_metrics
     from exowalk.cli.compare_cmd import run_comparison
     from exowalk.config import ExowalkConfig, config_from_dict, config_to_toml, load_config
@@ -151,3 +159,4 @@ if TYPE_CHECKING:  # for type checkers and IDEs; nothing is imported at run time
     from exowalk.reference import JointTrajectory, Reference
     from exowalk.sim.log import write_log
     from exowalk.sim.loop import SimLog, simulate
+    from exowalk.sweep.ground import run_ground_sweep

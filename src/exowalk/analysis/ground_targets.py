@@ -125,18 +125,39 @@ def _met(row: dict, target: str) -> bool | None:
     return bool(v)
 
 
+def _on_grid(row: dict) -> bool:
+    v = row.get("grid", True)
+    return v is True or str(v) == "True" or (isinstance(v, (bool, np.bool_)) and bool(v))
+
+
 def point_text(row: dict) -> str:
     share, step = float(row[SHARE]), float(row[STEP])
     return f"support {100 * share:.0f} %, L_S {step:g} m"
 
 
 def what_it_takes(rows: list[dict]) -> list[dict]:
-    """For each controller (in the order of ``rows``) and target: the least point that meets
-    it (module docstring). ``rows``: dicts with the two swept paths (``SHARE``, ``STEP``), the
-    ``controller``, the measured columns of ``ground_sweep.csv`` and ``met_<target>``. Returns
-    dicts ``controller``, ``target``, ``met`` (True when some point meets it), ``point``
-    (its text, or the best point's), ``value`` (the measured value there), ``points`` (how many
-    points were judged)."""
+    """For each controller and target, the least point of a ground sweep that meets it.
+
+    Least: the smallest constant crutch weight support share, then the longest stride (module
+    docstring). Where no point meets a target, the closest point (a walk that lasted, if any).
+
+    Parameters
+    ----------
+    rows : list of dict
+        One per (point, controller), as ``ground_sweep.csv`` (:func:`exowalk.sweep.ground.run_ground_sweep`):
+        the two swept paths (``SHARE``, ``STEP``), ``controller``, the measured columns and
+        ``met_<target>`` (True, False or None / NaN for not judged); a row whose ``grid`` is False
+        (an extra point of the sweep) is left out.
+
+    Returns
+    -------
+    list of dict
+        In the order of the controllers' first rows, then of ``TARGET_NAMES``: ``controller``,
+        ``target``, ``met`` (True when some point meets it; None when no point was judged),
+        ``point`` (its text, or the closest point's), ``value`` (what was measured there),
+        ``points`` (how many points were judged).
+    """
+    rows = [r for r in rows if _on_grid(r)]
     out = []
     names = list(dict.fromkeys(r["controller"] for r in rows))
     for name in names:

@@ -12,17 +12,18 @@ and the multibody correction run for every point), simulate for the walk's durat
 Files (``folder``):
 
 - ``ground_sweep.csv``: one row per point and controller: ``point``, the three crutch/step
-  paths, ``controller``, ``status``/``error``, ``fell``, ``fall_time_s``, ``fall_reason``,
-  ``duration_s``, ``crutch_load_mean_bw``, ``crutch_load_peak_bw``, ``cop_inside_share``,
-  ``cop_outside_other_loaded_share``, ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and
-  ``peak_speed_joint``, ``speed_limit_rad_s``,
-  ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD at the same point when
-  neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the planner's inverse
-  dynamics, the support share included), ``torque_limit_nm``, then ``met_<target>`` for the
-  targets of :mod:`exowalk.analysis.ground_targets` (a target other than ``no_fall`` counts as
-  met only on a walk that did not fall: a shorter walk proves nothing about 50 s);
+  paths, ``grid`` (False for an extra point), ``controller``, ``status``/``error``, ``fell``,
+  ``fall_time_s``, ``fall_reason``, ``duration_s``, ``crutch_load_mean_bw``,
+  ``crutch_load_peak_bw``, ``cop_inside_share``, ``cop_outside_other_loaded_share``,
+  ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``,
+  ``speed_limit_rad_s``, ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD
+  at the same point when neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the
+  planner's inverse dynamics, the support share included), ``torque_limit_nm``, then
+  ``met_<target>`` for the targets of :mod:`exowalk.analysis.ground_targets` (a target other
+  than ``no_fall`` counts as met only on a walk that did not fall: a shorter walk proves nothing
+  about 50 s);
 - ``what_it_takes.csv``: :func:`~exowalk.analysis.ground_targets.what_it_takes` of those rows
-  (the grid points only, at the base crutch spring).
+  (the grid points only).
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def _job(job: dict) -> dict:
 
 def _row(res: dict, point: dict) -> dict:
     row = {"point": res["params"]["label"], SHARE: point.get(SHARE, 0.0), STEP: point[STEP],
-           LOAD: point[LOAD], "controller": res["controller"], "status": res["status"],
+           LOAD: point[LOAD], "grid": point["grid"], "controller": res["controller"], "status": res["status"],
            "error": res.get("error", "")}
     if res["status"] != "ok":
         return row
@@ -125,11 +126,42 @@ def _row(res: dict, point: dict) -> dict:
 
 
 def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, steps=STEPS,
-                     extra_points=RULE_POINTS, duration=None, seed=None, backend="process",
+                     extra_points=(), duration=None, seed=None, backend="process",
                      workers=None, echo=print) -> list[dict]:
-    """Walk ``controllers`` at every point of ``grid(shares, steps)`` (and each controller of
-    ``extra_points``, a point's ``"controller"`` naming its one) on the ground; write the module
-    docstring's files to ``folder``; return the rows."""
+    """What the walk on the ground takes: each controller at every point of a crutch weight
+    support x stride grid, issue 9's targets judged per walk (``exowalk ground-sweep``).
+
+    Parameters
+    ----------
+    cfg : ExowalkConfig
+        The base configuration; its plant is put on the ground.
+    folder : str or Path
+        Gets ``ground_sweep.csv`` and ``what_it_takes.csv`` (module docstring).
+    controllers : sequence of str, default ("pd", "arc")
+        Names for :func:`~exowalk.control.registry.make_controller`.
+    shares, steps : sequence of float
+        The grid: ``plant.ground.crutch.weight_support`` values and stride lengths
+        ``gait.step.L_S`` [m] (the initial step is half of each); default the command's grid.
+    extra_points : sequence of dict, default ()
+        Further points (dotted path -> value, e.g. ``RULE_POINTS``), each walked by its
+        ``"controller"`` or by every controller; their rows say ``grid = False`` and
+        :func:`~exowalk.analysis.ground_targets.what_it_takes` leaves them out.
+    duration : float, optional
+        Seconds per walk (default ``cfg.gait.duration``).
+    seed : int, optional
+        Seed of D_d (default ``cfg.plant.seed``).
+    backend : {"process", "serial", "ray"}, default "process"
+        Where the jobs run (:func:`exowalk.sweep.runner.run_jobs`).
+    workers : int, optional
+        Worker processes (default: the CPU count).
+    echo : callable, default print
+        Receives one line per finished walk.
+
+    Returns
+    -------
+    list of dict
+        One row per (point, controller), the columns of ``ground_sweep.csv``.
+    """
     import pandas as pd
 
     from exowalk.sweep.grid import config_data
@@ -139,13 +171,13 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     base = config_data(base_cfg)
     base_load = float(base_cfg.plant.ground.crutch.load_at_fall)
     base_step = float(base_cfg.gait.step.L_S)
-    points: list[tuple[dict, list[str]]] = [(p, list(controllers)) for p in grid(shares, steps)]
+    points: list[tuple[dict, list[str], bool]] = [(p, list(controllers), True) for p in grid(shares, steps)]
     for p in extra_points:
         p = dict(p)
         name = p.pop("controller", None)
-        points.append((p, [name] if name else list(controllers)))
+        points.append((p, [name] if name else list(controllers), False))
     jobs, where = [], {}
-    for p, names in points:
+    for p, names, on_grid in points:
         full = {SHARE: float(p.get(SHARE, base_cfg.plant.ground.crutch.weight_support)),
                 STEP: float(p.get(STEP, base_step)), LOAD: float(p.get(LOAD, base_load)), **p}
         label = point_text(full) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
@@ -154,7 +186,7 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
             n = len(jobs)
             jobs.append({"job": n, "params": {"label": label}, "controller": name, "config": data,
                          "duration": duration, "seed": seed})
-            where[n] = full
+            where[n] = {**full, "grid": on_grid}
     rows: list[dict] = [{}] * len(jobs)
     for res in run_jobs(jobs, backend=backend, workers=workers, job_fn=_job):
         res["duration"] = duration if duration is not None else base_cfg.gait.duration
@@ -170,8 +202,8 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     judge_rows(rows)
     Path(folder).mkdir(parents=True, exist_ok=True)
     pd.DataFrame(rows).to_csv(Path(folder) / CSV_NAME, index=False, float_format="%.6g")
-    grid_rows = [r for r in rows if r.get("status") == "ok" and r[LOAD] == base_load]
-    pd.DataFrame(what_it_takes(grid_rows)).to_csv(Path(folder) / TAKES_NAME, index=False)
+    pd.DataFrame(what_it_takes([r for r in rows if r.get("status") == "ok"])).to_csv(Path(folder) / TAKES_NAME,
+                                                                                      index=False)
     return rows
 
 
