@@ -119,3 +119,15 @@ def test_extra_points_are_listed_but_not_what_it_takes():
     assert rows[1]["met_crutch_load"] is True
     res = {r["target"]: r for r in what_it_takes(rows)}["crutch_load"]
     assert res["met"] is False and res["points"] == 1
+
+
+def test_a_point_that_cannot_be_planned_is_a_row_and_exit_1(tmp_path):
+    out = tmp_path / "gs"
+    r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(out), "--support", "0",
+                        "--step", "1.8", "--duration", "1", "--controllers", "arc", "--workers", "1"],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    df = pd.read_csv(out / "ground_sweep.csv")
+    assert list(df["status"]) == ["error"] and "gait.step.L_S" in df["error"][0]
+    takes = pd.read_csv(out / "what_it_takes.csv")
+    assert len(takes) == 0 and list(takes.columns) == ["controller", "target", "met", "point", "value", "points"]

@@ -70,10 +70,14 @@ def ground_sweep_cmd(
     table = Table(title="What the walk on the ground takes (least support, then the longest step)")
     for col in ("controller", "target", "met", "at", "value"):
         table.add_column(col)
-    for r in what_it_takes([r for r in rows if r.get("status") == "ok"]):
+    takes = what_it_takes([r for r in rows if r.get("status") == "ok"])
+    for r in takes:
         met = "-" if r["met"] is None else ("met" if r["met"] else "NOT met (best point)")
         table.add_row(r["controller"], r["target"], met, r["point"], r["value"])
-    Console(width=110).print(table)
+    if takes:
+        Console(width=110).print(table)
+    else:
+        typer.echo("no walk of the sweep ran: nothing to judge (ground_sweep.csv says why)", err=True)
     typer.echo(f"wrote {folder / gs.CSV_NAME}, {folder / gs.TAKES_NAME}")
     if any(r.get("status") != "ok" for r in rows):
         raise typer.Exit(1)

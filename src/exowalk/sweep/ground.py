@@ -54,6 +54,7 @@ REPORT_STEPS = (0.66, 0.4)
 RULE_POINTS = ({"controller": "arc", LOAD: 0.5}, {"controller": "arc", LOAD: 0.25})
 CSV_NAME = "ground_sweep.csv"
 TAKES_NAME = "what_it_takes.csv"
+TAKES_COLUMNS = ("controller", "target", "met", "point", "value", "points")
 
 
 def grid(shares=SHARES, steps=STEPS) -> list[dict]:
@@ -202,8 +203,8 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     judge_rows(rows)
     Path(folder).mkdir(parents=True, exist_ok=True)
     pd.DataFrame(rows).to_csv(Path(folder) / CSV_NAME, index=False, float_format="%.6g")
-    pd.DataFrame(what_it_takes([r for r in rows if r.get("status") == "ok"])).to_csv(Path(folder) / TAKES_NAME,
-                                                                                      index=False)
+    takes = what_it_takes([r for r in rows if r.get("status") == "ok"])
+    pd.DataFrame(takes, columns=list(TAKES_COLUMNS)).to_csv(Path(folder) / TAKES_NAME, index=False)
     return rows
 
 
