@@ -100,6 +100,7 @@ def test_ground_sweep_command_end_to_end(tmp_path):
     assert set(takes["controller"]) == {"pd", "arc"}
     assert set(takes.loc[takes["controller"] == "arc", "target"]) == set(TARGET_NAMES)
     assert "What the walk on the ground takes" in r.stdout
+    assert (out / "ground_sweep.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize("args, field", [(["--support", "2"], "--support"), (["--step", "x"], "--step"),

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exowalk.analysis.ground_targets import PITCH, TARGET_TEXT, TARGETS
+from exowalk.analysis.ground_targets import PITCH, SHARE, STEP, TARGET_TEXT, TARGETS
 from exowalk.analysis.report import Figure, Section, Table
 from exowalk.joints import JOINTS
 
@@ -234,6 +234,59 @@ def sweep_table(csv: str | Path) -> Table:
                   "peak speed [rad/s]", "pitch RMSE [deg]", "planned peak torque [N m]"], rows)
 
 
+# column, title, target, colour range [%] (red = far from the target)
+SWEEP_PANELS = (("at_limit_share", "torque at the limit [% of ticks]", "at_limit", (0.0, 25.0)),
+                ("crutch_load_mean_bw", "crutch load, mean [% of W]", "crutch_load", (0.0, 80.0)),
+                ("cop_inside_share", "CoP inside, plan's single support [%]", "cop_inside", (60.0, 100.0)))
+
+
+def sweep_figure(csv: str | Path, png: str | Path) -> Path:
+    """``ground_sweep.png``: per controller (rows) and measure (columns: at-limit share, mean
+    crutch load, CoP inside share) a grid of crutch weight support (x) x stride (y), each cell
+    the walk's value in %, framed bold where its target is met and hatched where the walk fell;
+    the grid points of ``ground_sweep.csv`` only."""
+    import pandas as pd
+
+    plt = _plt()
+    df = pd.read_csv(csv, keep_default_na=False, na_values=[""])
+    if "grid" in df:
+        df = df[df["grid"].astype(str) == "True"]
+    df = df[df["status"] == "ok"]
+    names = list(dict.fromkeys(df["controller"]))
+    shares = sorted(set(df[SHARE]))
+    steps = sorted(set(df[STEP]), reverse=True)
+    fig, axs = plt.subplots(max(len(names), 1), len(SWEEP_PANELS), squeeze=False,
+                            figsize=(3.6 * len(SWEEP_PANELS), 0.9 + 0.55 * len(steps) * max(len(names), 1)))
+    for r, name in enumerate(names):
+        mine = df[df["controller"] == name]
+        for c, (col, title, target, (lo, hi)) in enumerate(SWEEP_PANELS):
+            ax = axs[r, c]
+            val = np.full((len(steps), len(shares)), np.nan)
+            for row in mine.to_dict("records"):
+                i, j = steps.index(row[STEP]), shares.index(row[SHARE])
+                val[i, j] = 100.0 * float(row[col])
+                if row["fell"]:
+                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="///", lw=0, color="0.4"))
+                if str(row.get("met_" + target)) == "True":
+                    ax.add_patch(plt.Rectangle((j - 0.46, i - 0.46), 0.92, 0.92, fill=False, lw=2.2, color="k"))
+                ax.text(j, i, f"{val[i, j]:.1f}", ha="center", va="center", fontsize=8)
+            ax.imshow(val, cmap="RdYlGn_r" if col != "cop_inside_share" else "RdYlGn", aspect="auto",
+                      vmin=lo, vmax=hi, alpha=0.75)
+            ax.set_xticks(range(len(shares)), [f"{100 * v:.0f} %" for v in shares], fontsize=8)
+            ax.set_yticks(range(len(steps)), [f"{v:g} m" for v in steps], fontsize=8)
+            ax.set_title(f"{name}: {title}", fontsize=9)
+            if r == len(names) - 1:
+                ax.set_xlabel("crutch weight support", fontsize=8)
+            if c == 0:
+                ax.set_ylabel("stride L_S", fontsize=8)
+    fig.suptitle("What the walk on the ground takes (bold frame: target met; hatched: the walk fell)", fontsize=10)
+    fig.tight_layout()
+    png = Path(png)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return png
+
+
 def takes_table(csv: str | Path) -> Table:
     """``what_it_takes.csv`` as a report table: per controller and target, the least point of the
     sweep that meets it, or the best point when none does."""
@@ -306,8 +359,11 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
         if takes.is_file():
             tables.append(takes_table(takes))
         tables.append(sweep_table(sweep_csv))
+        png = sweep_figure(sweep_csv, Path(sweep_csv).with_name("ground_sweep.png"))
+        figs.append(Figure(os.path.relpath(png, rel), "What it takes, per controller and measure: the walks of "
+                                                      "ground_sweep.csv over crutch weight support x stride."))
     return [Section("Walking on the ground", text=text, figures=figs, tables=tables)]
 
 
-__all__ = ["JOINTS", "ground_figures", "ground_sections", "hip_roll_note", "sweep_table", "takes_table",
-           "target_rows"]
+__all__ = ["JOINTS", "ground_figures", "ground_sections", "hip_roll_note", "sweep_figure", "sweep_table",
+           "takes_table", "target_rows"]

@@ -5,8 +5,9 @@ Walks each controller on the ground at every point of a grid of crutch weight su
 half of it) and judges issue 9's targets at each point (:mod:`exowalk.sweep.ground`). Writes
 ``--out DIR/ground_sweep.csv`` (one row per point and controller) and ``what_it_takes.csv`` (for
 each controller and target, the least support, then the longest step, that meets it; or the
-best point, when none does), and prints the second as a table. Exit status 1 when a point
-failed to run (its row says why), 2 on a bad argument.
+best point, when none does), prints the second as a table and draws ``ground_sweep.png``
+(:func:`~exowalk.analysis.figures_ground.sweep_figure`; ``--no-figures`` skips it). Exit
+status 1 when a point failed to run (its row says why), 2 on a bad argument.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def ground_sweep_cmd(
     seed: SeedOpt = None,
     workers: Annotated[Optional[int], typer.Option(
         "--workers", help="Worker processes (default: the CPU count).")] = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write ground_sweep.png.")] = True,
     config: ConfigOpt = None,
 ) -> None:
     """What the walk on the ground takes: the targets judged over crutch support x step length."""
@@ -78,6 +80,11 @@ def ground_sweep_cmd(
         Console(width=110).print(table)
     else:
         typer.echo("no walk of the sweep ran: nothing to judge (ground_sweep.csv says why)", err=True)
-    typer.echo(f"wrote {folder / gs.CSV_NAME}, {folder / gs.TAKES_NAME}")
+    wrote = [folder / gs.CSV_NAME, folder / gs.TAKES_NAME]
+    if figures and takes:
+        from exowalk.analysis.figures_ground import sweep_figure
+
+        wrote.append(sweep_figure(folder / gs.CSV_NAME, folder / "ground_sweep.png"))
+    typer.echo("wrote " + ", ".join(str(p) for p in wrote))
     if any(r.get("status") != "ok" for r in rows):
         raise typer.Exit(1)
