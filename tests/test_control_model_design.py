@@ -228,3 +228,26 @@ def test_an_input_of_one_value_is_refused_not_broadcast_to_every_joint(name, whi
         ref.ddq = np.zeros(1)
     with pytest.raises(ValueError, match="one per joint"):
         ctrl.step(4.0, np.ones(1) if which == "q" else q, np.ones(1) if which == "dq" else dq, ref)
+
+
+def test_compiled_entry_point_gives_the_dispatchers_numbers_bit_for_bit():
+    """The controller binds the kernel's compiled entry point after its first step; every torque,
+    signal and learned value equals that of calls through the numba dispatcher, over a cycle."""
+    from exowalk.control.arc_model import arc_model_kernel
+
+    fast, slow = make_controller("arc", CFG, TR), make_controller("arc", CFG, TR)
+    ref = Reference()
+    rng = np.random.default_rng(5)
+    t0 = TR.periodic_start
+    for k in range(int(TR.period / TR.dt)):
+        t = t0 + k * TR.dt
+        TR.sample_into(t, ref)
+        ref.phase = TR.phase(t)
+        q, dq = ref.q + rng.normal(0, 1e-3, 6), ref.dq + rng.normal(0, 1e-2, 6)
+        slow._kernel = arc_model_kernel  # through the dispatcher every time
+        a, b = fast.step(t, q, dq, ref), slow.step(t, q, dq, ref)
+        assert np.array_equal(a, b)
+    assert fast._kernel is not arc_model_kernel  # the entry point was bound
+    for x, y in ((fast.state.mem, slow.state.mem), (fast.state.sig, slow.state.sig),
+                 (fast.state.beta, slow.state.beta)):
+        assert np.array_equal(x, y)

@@ -237,6 +237,16 @@ def _speed_ratio(phase: float, dqd: np.ndarray, speed: np.ndarray, den_min: floa
     return sigma
 
 
+def compiled_entry(dispatcher):
+    """The compiled entry point of a numba ``dispatcher`` that holds exactly one signature, else
+    the dispatcher itself. Calling it skips the dispatcher's per-call typing of every argument
+    (about 0.5 us of the 27 of :func:`arc_model_kernel`); it is safe only where every call passes
+    the same argument types, as :class:`ARCModelController` does: its kernel arguments are its
+    own buffers (``StepInputs`` and the state), made once, plus two Python floats."""
+    overloads = list(dispatcher.overloads.values())
+    return overloads[0].entry_point if len(overloads) == 1 else dispatcher
+
+
 @njit(cache=True)
 def arc_model_kernel(t, q, dq, qd, dqd, ddqd, phase,
                      rows, flags, scalars, lead, taps, centres, norm, beta0, md_desc, md_coef, speed,
@@ -432,6 +442,12 @@ class ARCModelController:
         self._signals = {k: st.sig[i] for i, k in enumerate(SIGNALS)}
         self._signals["input_fault"] = st.sig[G_FAULT, :1]
         self._signals["speed_ratio"] = st.sig[G_SIGMA, :1]
+        p = params
+        # every argument after the inputs, in the kernel's order: built once (no attribute lookups per tick)
+        self._args = (p.rows, p.flags, p.scalars, p.lead, p.taps, p.centres, p.norm, p.beta0, p.md_desc,
+                      p.md_coef, p.speed, st.mem, st.hist, st.st, st.misc, st.beta, st.tmp, st.wx, st.mds,
+                      st.tau, st.sig)
+        self._kernel = arc_model_kernel
 
     def reset(self) -> None:
         self.state.reset()
@@ -439,11 +455,10 @@ class ARCModelController:
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, ref) -> np.ndarray:
         x = self._inputs
         x.load(q, dq, ref)  # own buffers: one array type for the kernel (control.base.StepInputs)
-        p, s = self.params, self.state
-        arc_model_kernel(float(t), x.q, x.dq, x.qd, x.dqd, x.ddqd, float(getattr(ref, "phase", -1.0)),
-                         p.rows, p.flags, p.scalars, p.lead, p.taps, p.centres, p.norm, p.beta0, p.md_desc,
-                         p.md_coef, p.speed, s.mem, s.hist, s.st, s.misc, s.beta, s.tmp, s.wx, s.mds, s.tau, s.sig)
-        return s.tau
+        self._kernel(float(t), x.q, x.dq, x.qd, x.dqd, x.ddqd, float(getattr(ref, "phase", -1.0)), *self._args)
+        if self._kernel is arc_model_kernel:
+            self._kernel = compiled_entry(arc_model_kernel)
+        return self.state.tau
 
     def signals(self) -> dict[str, np.ndarray]:
         """The same signals as the paper's ARC (``control/arc.py``), views updated every step."""
