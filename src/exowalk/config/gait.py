@@ -87,6 +87,11 @@ class GaitConfig(StrictModel):
         "(beyond the paper, planning/ankle.py); default: LANDING_SPEED on plant.condition = 'ground', "
         "0 (eq. 13 literally) for 'suspended'",
     )
+    heel_lift: NonNegativeFloat = Field(
+        0.0, le=0.2,
+        description="extra lift of the swing ankle in early swing [m]: rises over the first 30 % of the swing, "
+        "gone by 85 % (beyond the paper, planning/ankle.py); 0 is eq. 13 alone",
+    )
     multibody_zmp_correction: bool | None = Field(
         None,
         description="correct the pelvis so that the full model's ZMP follows the planned ZMP "

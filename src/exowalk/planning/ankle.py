@@ -23,6 +23,14 @@ third derivatives at ``T_sw`` (C3 with the swing) and ends on the floor at rest,
 three derivatives 0 (C3 with the stance), by the end of the step. A
 height error ``e`` then moves the touch-down by ``e / v`` only, and the pressing leg takes
 the load at the planned time. The x spline is unchanged (the foot lands at rest horizontally).
+
+**Heel lift (beyond the paper, ``gait.heel_lift``, default 0).** Eq. 13 starts the swing ankle
+from rest, so early in the swing the foot stays within millimetres of the floor while the
+trailing leg is still stretched. ``heel_lift = H > 0`` adds ``H B(s / T_sw)`` to ``z``: ``B``
+rises from 0 to 1 over the first 30 % of the swing, holds, and is back to 0 by 85 % of it (two
+quintic smoothsteps, :func:`heel_lift`), so lift-off and the landing (its speed and press) are
+unchanged, C2. On the ground (docs/interpretation.md) it keeps the swinging foot off the floor in
+early swing, where the plain spline lets it drag.
 """
 
 from __future__ import annotations
@@ -48,6 +56,18 @@ class SwingShape:
     z: CubicSpline
     press: float = 0.0  # length of the landing press after touch-down (0: none) [s]
     press_coef: tuple[float, ...] = ()  # its polynomial, coefficients of s^0 .. s^7 [m]
+    lift: float = 0.0  # height of the early-swing heel lift (0: none, eq. 13 alone) [m]
+
+    def z_jet(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Ankle height above its stance height and two derivatives at ``s`` in [0, duration]:
+        eq. 13's spline, plus ``lift * heel_lift(s / duration)`` (module docstring)."""
+        Z, Zd, Zdd = _eval(self.z, s)
+        if self.lift > 0.0:
+            B, Bd, Bdd = heel_lift(s / self.duration)
+            Z = Z + self.lift * B
+            Zd = Zd + (self.lift / self.duration) * Bd
+            Zdd = Zdd + (self.lift / self.duration**2) * Bdd
+        return Z, Zd, Zdd
 
     def press_z(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The press and its two derivatives at ``s`` in [0, press] after touch-down."""
@@ -69,15 +89,38 @@ class SwingShape:
         return float(-self.press_z(np.linspace(0.0, self.press, 401))[0].min())
 
 
-def swing_shape(step: StepConfig, duration: float, landing_speed: float = 0.0, press: float = 0.0) -> SwingShape:
+def _smoothstep(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``10u^3 - 15u^4 + 6u^5`` on [0, 1] (0 before, 1 after) and its two derivatives in ``u``."""
+    u = np.clip(u, 0.0, 1.0)
+    return (u**3 * (10.0 + u * (-15.0 + 6.0 * u)), 30.0 * u**2 * (1.0 - u) ** 2,
+            60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+
+
+HEEL_RISE = (0.0, 0.3)  # the heel lift rises over this part of the swing ...
+HEEL_FALL = (0.45, 0.85)  # ... and is gone by 0.85 of it: the landing stays eq. 13's, with its speed
+
+
+def heel_lift(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The heel lift's shape over the swing fraction ``u`` and its two derivatives in ``u``: a
+    quintic rise over ``HEEL_RISE`` times a quintic fall over ``HEEL_FALL``; 1 between them, 0 with
+    both derivatives at lift-off and from 0.85 of the swing on."""
+    (a, b), (c, d) = HEEL_RISE, HEEL_FALL
+    R, Rd, Rdd = _smoothstep((u - a) / (b - a))
+    F, Fd, Fdd = _smoothstep((u - c) / (d - c))
+    Rd, Rdd, Fd, Fdd = Rd / (b - a), Rdd / (b - a) ** 2, Fd / (d - c), Fdd / (d - c) ** 2
+    return R * (1.0 - F), Rd * (1.0 - F) - R * Fd, Rdd * (1.0 - F) - 2.0 * Rd * Fd - R * Fdd
+
+
+def swing_shape(step: StepConfig, duration: float, landing_speed: float = 0.0, press: float = 0.0,
+                lift: float = 0.0) -> SwingShape:
     """The swing of ``step`` compressed into ``duration`` (cached: splines are immutable).
 
     ``landing_speed`` [m/s of the same time as ``duration``] > 0 with ``press`` > 0 adds the
-    landing of the module docstring; 0 is eq. 13 literally."""
+    landing of the module docstring; 0 is eq. 13 literally. ``lift`` [m] > 0 adds the heel lift."""
     assert step.t_X is not None and step.t_Z is not None  # StepConfig fills them from T_S
     v, pr = (float(landing_speed), float(press)) if landing_speed > 0.0 and press > 0.0 else (0.0, 0.0)
     return _swing_shape(float(step.T_S), float(step.t_X), float(step.t_Z), float(step.h_f),
-                        float(duration), v, pr)
+                        float(duration), v, pr, float(lift))
 
 
 def landing_speed(cfg: ExowalkConfig) -> float:
@@ -101,15 +144,16 @@ def _press_coef(v: float, a0: float, j0: float, T: float) -> tuple[float, ...]:
 
 @lru_cache(maxsize=64)
 def _swing_shape(T_S: float, t_X: float, t_Z: float, h_f: float, duration: float, v: float = 0.0,
-                 press: float = 0.0) -> SwingShape:
+                 press: float = 0.0, lift: float = 0.0) -> SwingShape:
     f = duration / T_S
     tX, tZ = t_X * f, t_Z * f
     x = CubicSpline([0.0, tX, duration], [0.0, 0.5, 1.0], bc_type="clamped")
     if v == 0.0:
         z = CubicSpline([0.0, tZ, duration], [0.0, h_f, 0.0], bc_type="clamped")
-        return SwingShape(duration, x, z)
+        return SwingShape(duration, x, z, lift=lift)
     z = CubicSpline([0.0, tZ, duration], [0.0, h_f, 0.0], bc_type=((1, 0.0), (1, -v)))
-    return SwingShape(duration, x, z, press, _press_coef(v, float(z(duration, 2)), float(z(duration, 3)), press))
+    return SwingShape(duration, x, z, press, _press_coef(v, float(z(duration, 2)), float(z(duration, 3)), press),
+                      lift)
 
 
 def _eval(sp: CubicSpline, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -152,7 +196,7 @@ def ankle_trajectories(fs: Footsteps, shapes: dict[int, SwingShape], ankle_heigh
             ss = np.clip(s[sel], 0.0, shape.duration)
             travel = (xt[jj] - xf[jj])[sel]
             X, Xd, Xdd = _eval(shape.x, ss)
-            Z, Zd, Zdd = _eval(shape.z, ss)
+            Z, Zd, Zdd = shape.z_jet(ss)
             pos[sel, 0] = xf[jj][sel] + travel * X
             vel[sel, 0] = travel * Xd
             acc[sel, 0] = travel * Xdd

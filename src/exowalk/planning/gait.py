@@ -186,8 +186,9 @@ def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool =
         )
     v_land = k * landing_speed(cfg)  # gait time
     shapes = {
-        0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0]), v_land, 0.5 * g.T_t),
-        1: swing_shape(g.step, g.step.T_S - g.T_t, v_land, 0.5 * g.T_t),
+        0: swing_shape(g.initial_step, float(fs.swing_end[0] - fs.swing_start[0]), v_land, 0.5 * g.T_t,
+                       g.heel_lift),
+        1: swing_shape(g.step, g.step.T_S - g.T_t, v_land, 0.5 * g.T_t, g.heel_lift),
     }
     correction = None
     if wm is not None:
