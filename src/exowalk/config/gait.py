@@ -90,7 +90,8 @@ class GaitConfig(StrictModel):
     heel_lift: NonNegativeFloat = Field(
         0.0, le=0.2,
         description="extra lift of the swing ankle in early swing [m]: rises over the first 30 % of the swing, "
-        "gone by 85 % (beyond the paper, planning/ankle.py); 0 is eq. 13 alone",
+        "gone by 85 % (beyond the paper, planning/ankle.py; the walk's steps, not the stopping step of "
+        "`exowalk run`); 0 is eq. 13 alone",
     )
     multibody_zmp_correction: bool | None = Field(
         None,
