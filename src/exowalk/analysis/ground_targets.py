@@ -120,8 +120,10 @@ def _score(row: dict, target: str) -> float:
 
 def _met(row: dict, target: str) -> bool | None:
     v = row.get("met_" + target)
-    if v is None or (isinstance(v, float) and math.isnan(v)):
+    if v is None or (isinstance(v, float) and math.isnan(v)) or v == "":
         return None
+    if isinstance(v, str):  # read back from a CSV as text
+        return v == "True"
     return bool(v)
 
 
