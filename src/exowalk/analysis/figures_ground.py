@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exowalk.analysis.ground_targets import PITCH, SHARE, STEP, TARGET_TEXT, TARGETS
+from exowalk.analysis.ground_targets import SHARE, STEP, TARGET_TEXT, TARGETS, judge, peak_speed, pitch_rmse
 from exowalk.analysis.report import Figure, Section, Table
 from exowalk.joints import JOINTS
 
@@ -141,10 +141,12 @@ def _fmt_share(v) -> str:
 
 
 def target_rows(runs: dict[str, Path]) -> list[list[object]]:
-    """One row per target and one column per run: the measured value and whether it is met."""
+    """One row per target and one column per run: the measured value and whether it is met
+    (:func:`~exowalk.analysis.ground_targets.judge`, each run against ``pd``'s where there is one)."""
     ms = {n: json.loads((Path(r) / "metrics.json").read_text()) for n, r in runs.items()}
+    verdicts = {n: judge(m, ms.get("pd")) for n, m in ms.items()}
 
-    def verdict(ok: bool) -> str:
+    def verdict(ok: bool | None) -> str:
         return "met" if ok else "NOT met"
 
     rows: list[list[object]] = []
@@ -154,52 +156,43 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
         cells.append("no fall" if not g["fell"] else f"FELL at {g['fall_time_s']:.2f} s: {g['fall_reason']}")
     rows.append(["no fall", *cells])
     cells = []
-    for m in ms.values():
+    for n, m in ms.items():
         g = m["ground"]
-        ok = (g["crutch_load_mean_bw"] or 0) <= TARGETS["crutch_mean"] and (g["crutch_load_peak_bw"] or 0) <= \
-            TARGETS["crutch_peak"]
         cells.append(f"{_fmt_share(g['crutch_load_mean_bw'])} / {_fmt_share(g['crutch_load_peak_bw'])} "
-                     f"({verdict(ok)})")
+                     f"({verdict(verdicts[n]['crutch_load'])})")
     rows.append(["crutch load mean <= 10 %, peak <= 25 % of W", *cells])
     cells = []
-    for m in ms.values():
-        v = m["ground"]["cop_inside_share"]
-        o = m["ground"].get("cop_outside_other_loaded_share")
-        cells.append(f"{_fmt_share(v)} ({verdict(v is not None and v >= TARGETS['cop_inside'])})"
+    for n, m in ms.items():
+        g = m["ground"]
+        o = g.get("cop_outside_other_loaded_share")
+        cells.append(f"{_fmt_share(g['cop_inside_share'])} ({verdict(verdicts[n]['cop_inside'])})"
                      + ("" if o is None else f"; outside with the other foot loaded too: {_fmt_share(o)}")
-                     + ("" if m["ground"].get("cop_margin_share") is None else
+                     + ("" if g.get("cop_margin_share") is None else
                         f"; in the walk's own single support >= 5 mm inside the sole: "
-                        f"{100 * m['ground']['cop_margin_share']:.2f} %"))
+                        f"{100 * g['cop_margin_share']:.2f} %"))
     rows.append(["CoP inside the stance foot >= 99 % of single support", *cells])
-    cells = []
-    for m in ms.values():
-        v = m["ground"]["at_limit_share"]
-        cells.append(f"{_fmt_share(v)} ({verdict(v < TARGETS['at_limit'])})")
+    cells = [f"{_fmt_share(m['ground']['at_limit_share'])} ({verdict(verdicts[n]['at_limit'])})"
+             for n, m in ms.items()]
     rows.append(["torque at the drive limit < 1 % of ticks", *cells])
     cells = []
-    for m in ms.values():
-        g = m["ground"]
-        pk = g.get("peak_speed_rad_s", {})
-        lim = g.get("speed_limit_rad_s")
-        worst = max(pk, key=pk.get) if pk else None
-        if worst is None or lim is None:
-            cells.append("-")
-        else:
-            cells.append(f"{worst} {pk[worst]:.2f} rad/s vs {lim:.2f} ({verdict(pk[worst] <= lim)})")
+    for n, m in ms.items():
+        worst, spd = peak_speed(m["ground"])
+        ok = verdicts[n]["peak_speed"]
+        cells.append("-" if worst is None or ok is None else
+                     f"{worst} {spd:.2f} rad/s vs {m['ground']['speed_limit_rad_s']:.2f} ({verdict(ok)})")
     rows.append(["peak joint speed within the drive's", *cells])
-    names = list(ms)
     if "pd" in ms:
-        pd_rmse = np.mean([ms["pd"]["joints"][j]["rmse_deg"] for j in PITCH])
+        pd_rmse = pitch_rmse(ms["pd"])
         cells = []
         pd_fell = bool(ms["pd"]["ground"]["fell"])
-        for n in names:
-            r = np.mean([ms[n]["joints"][j]["rmse_deg"] for j in PITCH])
+        for n, m in ms.items():
+            r = pitch_rmse(m)
             if n == "pd":
                 cells.append(f"{r:.2f} deg" + (" (until the fall)" if pd_fell else ""))
-            elif pd_fell or ms[n]["ground"]["fell"]:  # RMSEs over different spans are no ratio
+            elif verdicts[n]["vs_pd"] is None:  # RMSEs over different spans are no ratio
                 cells.append(f"{r:.2f} deg (not judged: a walk fell, the spans differ)")
             else:
-                cells.append(f"{r:.2f} deg = {r / pd_rmse:.2f} x PD ({verdict(r / pd_rmse <= TARGETS['ratio'])})")
+                cells.append(f"{r:.2f} deg = {r / pd_rmse:.2f} x PD ({verdict(verdicts[n]['vs_pd'])})")
         rows.append(["mean RMSE of the pitch joints; learning <= 1/3 of PD", *cells])
     for key, label in (("cop_vs_zmp_rms_mm", "CoP vs planned ZMP, RMS [mm]"),
                        ("cop_vs_mbzmp_rms_mm", "CoP vs the plan's multibody ZMP, RMS [mm]"),

@@ -128,8 +128,7 @@ def _met(row: dict, target: str) -> bool | None:
 
 
 def _on_grid(row: dict) -> bool:
-    v = row.get("grid", True)
-    return v is True or str(v) == "True" or (isinstance(v, (bool, np.bool_)) and bool(v))
+    return str(row.get("grid", True)) == "True"  # True, numpy's True or "True" read back from a CSV
 
 
 def point_text(row: dict) -> str:

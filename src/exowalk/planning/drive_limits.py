@@ -182,7 +182,7 @@ def static_hip_roll(wm, limit_nm: float, share: float = 0.0, side: str = "l") ->
     below = set(model.subtrees[j])
     y_h = float(data.oMi[j].translation[1])
     g = float(-model.gravity.linear[2])
-    M = float(sum(inn.mass for inn in model.inertias))
+    M = wm.mass
     moment = sum(model.inertias[b].mass * (y_h - float((data.oMi[b] * model.inertias[b].lever)[1]))
                  for b in range(1, model.njoints) if b not in below)
     tau = abs(g * moment)
