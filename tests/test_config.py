@@ -24,6 +24,20 @@ def test_toml_roundtrip(tmp_path):
     assert load_config(p) == c
 
 
+def test_a_partial_table_keeps_the_sections_own_defaults(tmp_path):
+    """``[gait.initial_step] L_S = 0.2`` changes the length alone: the paper's 0.65 s half step
+    stays (not StepConfig's own 1.3 s), and the derived times follow what is set."""
+    p = tmp_path / "c.toml"
+    p.write_text("[gait.initial_step]\nL_S = 0.2\n")
+    s = load_config(p).gait.initial_step
+    paper = ExowalkConfig().gait.initial_step
+    assert (s.T_S, s.L_S, s.h_f, s.t_X) == (paper.T_S, 0.2, paper.h_f, paper.t_X)
+    s = config_from_dict({"gait": {"initial_step": {"T_S": 1.0}}}).gait.initial_step
+    assert (s.T_S, s.L_S, s.t_X, s.t_Z) == (1.0, paper.L_S, pytest.approx(1.0 / 1.4), pytest.approx(1.0 / 1.5))
+    with pytest.raises(ExowalkError, match="gait.initial_step"):
+        config_from_dict({"gait": {"initial_step": {"t_Z": 0.7}}})  # beyond the kept 0.65 s
+
+
 def test_override(tmp_path):
     p = tmp_path / "c.toml"
     p.write_text("[gait.step]\nT_S = 1.0\n")

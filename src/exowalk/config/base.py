@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import annotated_types as at
-from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
 #: default range (lower, upper) of a field by the unit in its description
@@ -253,6 +253,30 @@ class StrictModel(BaseModel):
             if isinstance(prop, dict):
                 _schema_bounds(prop, rng)
         return schema
+
+    @model_validator(mode="before")
+    @classmethod
+    def _over_configured_defaults(cls, data: Any) -> Any:
+        """A table that sets some keys of a field whose default is a configured instance
+        (``gait.initial_step``: the paper's 0.65 s half step, not :class:`StepConfig`'s own
+        1.3 s) keeps that instance's other keys: ``[gait.initial_step] L_S = 0.2`` changes the
+        length alone, as "missing keys take the paper's defaults" says."""
+        if not isinstance(data, dict):
+            return data
+        out = data
+        for name, info in cls.model_fields.items():
+            given = data.get(name)
+            factory = info.default_factory
+            if factory is None or not isinstance(given, dict):
+                continue
+            default = factory()  # type: ignore[call-arg]
+            if not isinstance(default, BaseModel):
+                continue
+            kept = {k: getattr(default, k) for k in default.model_fields_set if k not in given}
+            if kept:
+                out = dict(out) if out is data else out
+                out[name] = {**kept, **given}
+        return out
 
     @field_validator("*", mode="wrap")
     @classmethod
