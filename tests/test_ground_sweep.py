@@ -11,9 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from exowalk.analysis.ground_targets import SHARE, STEP, TARGET_NAMES, judge, what_it_takes
+from exowalk.analysis.ground_targets import HIP_ROLL, SHARE, STEP, TARGET_NAMES, judge, what_it_takes
 from exowalk.joints import JOINTS
-from exowalk.sweep.ground import judge_rows, point_data
+from exowalk.sweep.ground import drive_limits, grid, judge_rows, point_data
 
 
 def _m(fell=False, cm=0.05, cp=0.2, cop=0.995, lim=0.0, spd=2.0, vlim=3.0, rmse=1.0):
@@ -84,6 +84,33 @@ def test_point_data_sets_the_initial_step_to_half_the_stride():
     assert base["gait"]["step"]["L_S"] == 0.66  # the base is not touched
 
 
+def test_the_hip_roll_axis_sets_both_hip_roll_drives_and_nothing_else():
+    from exowalk.config import ExowalkConfig, config_from_dict
+    from exowalk.model.drive import drive_params
+    from exowalk.sweep.grid import config_data
+
+    pts = grid((0.0, 0.3), (0.4,), (61.7, 92.6))
+    assert [(p[SHARE], p[HIP_ROLL]) for p in pts] == [(0.0, 61.7), (0.3, 61.7), (0.0, 92.6), (0.3, 92.6)]
+    assert all(HIP_ROLL not in p for p in grid((0.0,), (0.4,)))
+    base = config_data(ExowalkConfig())
+    before = drive_limits(base)
+    lim = drive_params(config_from_dict(point_data(base, {SHARE: 0.0, STEP: 0.4, HIP_ROLL: 92.6})).plant.drive)
+    for c, j in enumerate(JOINTS):
+        assert lim.torque_limit[c] == (92.6 if j in ("lhr", "rhr") else pytest.approx(before[c]))
+    assert drive_limits(base) == before  # the base is not touched
+
+
+def test_what_it_takes_prefers_the_weaker_hip_roll_drive_at_equal_support():
+    rows = [{**_row(0.0, 0.4, "arc"), HIP_ROLL: 123.4, "point": "a"},
+            {**_row(0.0, 0.3, "arc"), HIP_ROLL: 92.6, "point": "b"},
+            {**_row(0.0, 0.66, "arc", lim=0.5), HIP_ROLL: 61.7, "point": "c"}]
+    judge_rows(rows)
+    res = {r["target"]: r for r in what_it_takes(rows)}["at_limit"]
+    assert res["met"] is True and res["point"] == "support 0 %, L_S 0.3 m, hip roll drive 92.6 N m"
+    one = {r["target"]: r for r in what_it_takes(rows[:1])}["at_limit"]  # one drive: not named
+    assert one["point"] == "support 0 %, L_S 0.4 m"
+
+
 @pytest.mark.slow
 def test_ground_sweep_command_end_to_end(tmp_path):
     out = tmp_path / "gs"
@@ -104,7 +131,8 @@ def test_ground_sweep_command_end_to_end(tmp_path):
 
 
 @pytest.mark.parametrize("args, field", [(["--support", "2"], "--support"), (["--step", "x"], "--step"),
-                                         (["--controllers", "nope"], "--controllers")])
+                                         (["--controllers", "nope"], "--controllers"),
+                                         (["--hip-roll-torque", "0"], "--hip-roll-torque")])
 def test_ground_sweep_bad_arguments_are_one_line_exit_2(tmp_path, args, field):
     r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(tmp_path / "x"), *args],
                        capture_output=True, text=True)

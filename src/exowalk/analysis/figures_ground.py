@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exowalk.analysis.ground_targets import SHARE, STEP, TARGET_TEXT, TARGETS, judge, peak_speed, pitch_rmse
+from exowalk.analysis.ground_targets import HIP_ROLL, SHARE, STEP, TARGET_TEXT, TARGETS, judge, peak_speed, pitch_rmse
 from exowalk.analysis.report import Figure, Section, Table
 from exowalk.joints import JOINTS
 
@@ -234,10 +234,11 @@ SWEEP_PANELS = (("at_limit_share", "torque at the limit [% of ticks]", "at_limit
 
 
 def sweep_figure(csv: str | Path, png: str | Path) -> Path:
-    """``ground_sweep.png``: per controller (rows) and measure (columns: at-limit share, mean
-    crutch load, CoP inside share) a grid of crutch weight support (x) x stride (y), each cell
-    the walk's value in %, framed bold where its target is met and hatched where the walk fell;
-    the grid points of ``ground_sweep.csv`` only."""
+    """``ground_sweep.png``: per controller (rows; one row per hip roll drive when the sweep
+    varied it) and measure (columns: at-limit share, mean crutch load, CoP inside share) a grid
+    of crutch weight support (x) x stride (y), each cell the walk's value in %, framed bold where
+    its target is met and hatched where the walk fell; the grid points of ``ground_sweep.csv``
+    only."""
     import pandas as pd
 
     plt = _plt()
@@ -245,13 +246,16 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
     if "grid" in df:
         df = df[df["grid"].astype(str) == "True"]
     df = df[df["status"] == "ok"]
-    names = list(dict.fromkeys(df["controller"]))
+    hr = df[HIP_ROLL] if HIP_ROLL in df else pd.Series(np.nan, index=df.index)
+    drives = sorted(set(hr.dropna()))
+    many = len(drives) > 1
+    groups = [(name, d) for name in dict.fromkeys(df["controller"]) for d in (drives if many else [None])]
     shares = sorted(set(df[SHARE]))
     steps = sorted(set(df[STEP]), reverse=True)
-    fig, axs = plt.subplots(max(len(names), 1), len(SWEEP_PANELS), squeeze=False,
-                            figsize=(3.6 * len(SWEEP_PANELS), 0.9 + 0.55 * len(steps) * max(len(names), 1)))
-    for r, name in enumerate(names):
-        mine = df[df["controller"] == name]
+    fig, axs = plt.subplots(max(len(groups), 1), len(SWEEP_PANELS), squeeze=False,
+                            figsize=(3.6 * len(SWEEP_PANELS), 0.9 + max(0.55 * len(steps), 1.3) * max(len(groups), 1)))
+    for r, (name, d) in enumerate(groups):
+        mine = df[(df["controller"] == name) & ((hr == d) if d is not None else True)]
         for c, (col, title, target, (lo, hi)) in enumerate(SWEEP_PANELS):
             ax = axs[r, c]
             val = np.full((len(steps), len(shares)), np.nan)
@@ -268,10 +272,10 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
             ax.set_xticks(range(len(shares)), [f"{100 * v:.0f} %" for v in shares], fontsize=8)
             ax.set_yticks(range(len(steps)), [f"{v:g} m" for v in steps], fontsize=8)
             ax.set_title(f"{name}: {title}", fontsize=9)
-            if r == len(names) - 1:
+            if r == len(groups) - 1:
                 ax.set_xlabel("crutch weight support", fontsize=8)
             if c == 0:
-                ax.set_ylabel("stride L_S", fontsize=8)
+                ax.set_ylabel("stride L_S" + ("" if d is None else f"\n(hip roll {d:.0f} N m)"), fontsize=8)
     fig.suptitle("What the walk on the ground takes (bold frame: target met; hatched: the walk fell)", fontsize=10)
     fig.tight_layout()
     png = Path(png)
@@ -292,8 +296,9 @@ def takes_table(csv: str | Path) -> Table:
         verdict = "not judged" if pd.isna(met) or met == "" else ("met at" if str(met) == "True" else
                                                                   "NOT met at any point; best")
         rows.append([r["controller"], TARGET_TEXT.get(r["target"], r["target"]), verdict, r["point"], r["value"]])
-    return Table("What it takes: for each target, the least crutch weight support (then the longest stride) "
-                 "of the sweep that meets it (what_it_takes.csv)",
+    return Table("What it takes: for each target, the least crutch weight support (then the weakest hip roll "
+                 "drive, where the sweep varies it, then the longest stride) of the sweep that meets it "
+                 "(what_it_takes.csv)",
                  ["controller", "target (issue 9)", "verdict", "point", "measured there"], rows)
 
 
@@ -314,7 +319,10 @@ def hip_roll_note(cfg) -> str:
             f"the drive's {lim:.1f} N m, whatever the stride or the foot placement; a constant crutch support of "
             f"at least {100 * b['share_needed']:.1f} % of the weight brings it within the drive (plan.json "
             f"drive_limits.hip_roll_static). The walking plan needs more, about 120 N m: its swing foot keeps to its "
-            f"own line while the pelvis sways over the stance foot, so the swing leg slants away from the stance hip.")
+            f"own line while the pelvis sways over the stance foot, so the swing leg slants away from the stance hip. "
+            f"So the sweep below also walks with hip roll drives of more torque (plant.drive.torque_limit at lhr "
+            f"and rhr; 1.5 x is a 12 A instead of an 8 A peak current): the table of what it takes names the "
+            f"least support, then the weakest drive, that meets each target.")
 
 
 def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
@@ -354,7 +362,8 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
         tables.append(sweep_table(sweep_csv))
         png = sweep_figure(sweep_csv, Path(sweep_csv).with_name("ground_sweep.png"))
         figs.append(Figure(os.path.relpath(png, rel), "What it takes, per controller and measure: the walks of "
-                                                      "ground_sweep.csv over crutch weight support x stride."))
+                                                      "ground_sweep.csv over crutch weight support x stride "
+                                                      "(one row of panels per hip roll drive)."))
     return [Section("Walking on the ground", text=text, figures=figs, tables=tables)]
 
 

@@ -2,9 +2,11 @@
 
 Walks each controller on the ground at every point of a grid of crutch weight support shares
 (``--support``) and step lengths (``--step``, the stride ``gait.step.L_S``; the initial step is
-half of it) and judges issue 9's targets at each point (:mod:`exowalk.sweep.ground`). Writes
+half of it), optionally of hip roll drives (``--hip-roll-torque``, the torque limit of both hip
+roll joints [N m]), and judges issue 9's targets at each point (:mod:`exowalk.sweep.ground`). Writes
 ``--out DIR/ground_sweep.csv`` (one row per point and controller) and ``what_it_takes.csv`` (for
-each controller and target, the least support, then the longest step, that meets it; or the
+each controller and target, the least support, then the weakest hip roll drive, then the
+longest step, that meets it; or the
 best point, when none does), prints the second as a table and draws ``ground_sweep.png``
 (:func:`~exowalk.analysis.figures_ground.sweep_figure`; ``--no-figures`` skips it). Exit
 status 1 when a point failed to run (its row says why), 2 on a bad argument.
@@ -43,6 +45,9 @@ def ground_sweep_cmd(
         "--support", help="Crutch weight support shares, e.g. 0,0.3,0.6 (default 0,0.3,0.5,0.6,0.7).")] = None,
     step: Annotated[Optional[str], typer.Option(
         "--step", help="Stride lengths gait.step.L_S [m], e.g. 0.66,0.4 (default 0.66,0.5,0.4).")] = None,
+    hip_roll_torque: Annotated[Optional[str], typer.Option(
+        "--hip-roll-torque", help="Torque limits of both hip roll drives [N m], e.g. 61.7,92.6,123.4 "
+        "(default: the drive's, not swept).")] = None,
     controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated names.")] = "pd,arc",
     duration: DurationOpt = None,
     seed: SeedOpt = None,
@@ -64,12 +69,14 @@ def ground_sweep_cmd(
     check_duration(duration)
     shares = _floats(support, gs.SHARES, "--support", 0.0, 1.0)
     steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
+    hip_rolls = None if hip_roll_torque is None else _floats(hip_roll_torque, (), "--hip-roll-torque", 1.0, 1000.0)
     names_ = parse_controllers(controllers)
     check_backend("process", workers)
     folder = out_dir(out)
     rows = gs.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,
-                               workers=workers, echo=typer.echo)
-    table = Table(title="What the walk on the ground takes (least support, then the longest step)")
+                               workers=workers, echo=typer.echo, hip_roll_limits=hip_rolls)
+    table = Table(title="What the walk on the ground takes (least support, then the weakest hip roll drive, "
+                  "then the longest step)")
     for col in ("controller", "target", "met", "at", "value"):
         table.add_column(col)
     takes = what_it_takes([r for r in rows if r.get("status") == "ok"])

@@ -116,19 +116,24 @@ def reproduce(
     if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
         from exowalk.analysis.figures_ground import ground_sections, hip_roll_note
         from exowalk.cli.simulate_cmd import best_arc, walk_on_ground
-        from exowalk.sweep.ground import REPORT_SHARES, REPORT_STEPS, RULE_POINTS, run_ground_sweep
+        from exowalk.joints import JOINTS
+        from exowalk.model.drive import drive_params
+        from exowalk.sweep.ground import REPORT_HIP_ROLL, REPORT_SHARES, REPORT_STEPS, RULE_POINTS, run_ground_sweep
 
         best = best_arc(results)
         names = ["pd", "arc" if best == "arc-model" else best]
         ground_cfg = cfg if best == "arc-model" else paper_cfg
         try:
             walk_on_ground(ground_cfg, out_dir(folder / "ground"), names, duration, seed, echo=typer.echo)
+            hr0 = float(drive_params(ground_cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+            hip_rolls = tuple(round(f * hr0, 2) for f in REPORT_HIP_ROLL)
             typer.echo("what the walk on the ground takes: crutch weight support "
                        f"{', '.join(f'{v:g}' for v in REPORT_SHARES)} x stride "
-                       f"{', '.join(f'{v:g}' for v in REPORT_STEPS)} m, {' and '.join(names)}")
+                       f"{', '.join(f'{v:g}' for v in REPORT_STEPS)} m x hip roll drive "
+                       f"{', '.join(f'{v:g}' for v in hip_rolls)} N m, {' and '.join(names)}")
             run_ground_sweep(ground_cfg, folder / "ground", tuple(names), REPORT_SHARES, REPORT_STEPS,
                              RULE_POINTS if names[1] == "arc" else (), duration=duration, seed=seed,
-                             echo=typer.echo)
+                             echo=typer.echo, hip_roll_limits=hip_rolls)
             sections += ground_sections({n: folder / "ground" / n for n in names}, folder, note=[
                 f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]}).",
                 hip_roll_note(ground_cfg)],

@@ -1,18 +1,23 @@
-"""What the walk on the ground takes: a grid of crutch weight support x step length, each
-controller walking at each point, every target of issue 9 judged there.
+"""What the walk on the ground takes: a grid of crutch weight support x step length (x hip roll
+drive, optionally), each controller walking at each point, every target of issue 9 judged there.
 
 A point sets ``plant.ground.crutch.weight_support = s`` (a constant upward share of the total
 weight at the pelvis: what the arms carry on the crutches) and ``gait.step.L_S = L`` with
 ``gait.initial_step.L_S = L / 2`` (the paper's initial step is half a stride, 0.33 of 0.66 m),
-over the base config on the ground; optional extra points set any paths (the crutch spring's
-rule points: ``plant.ground.crutch.load_at_fall``). Each (point, controller) is one job of
+over the base config on the ground; with ``hip_roll_limits`` a third axis sets the torque
+limit of both hip roll drives (``plant.drive.torque_limit`` at ``lhr`` and ``rhr``, the other
+joints keeping the base's): the joint whose drive is short in single support
+(:func:`exowalk.planning.drive_limits.static_hip_roll`: 104.2 N m held against 61.7), so that the
+sweep can say what drive a walk without crutch help takes. Optional extra points set any paths
+(the crutch spring's rule points: ``plant.ground.crutch.load_at_fall``). Each (point, controller) is one job of
 :func:`exowalk.sweep.runner.run_jobs` (worker processes by default): plan (the drive retiming
 and the multibody correction run for every point), simulate for the walk's duration, measure.
 
 Files (``folder``):
 
 - ``ground_sweep.csv``: one row per point and controller: ``point``, the three crutch/step
-  paths, ``grid`` (False for an extra point), ``controller``, ``status``/``error``, ``fell``,
+  paths, ``hip_roll_limit_nm`` (the hip roll drives' limit there), ``grid`` (False for an extra
+  point), ``controller``, ``status``/``error``, ``fell``,
   ``fall_time_s``, ``fall_reason``, ``duration_s``, ``crutch_load_mean_bw``,
   ``crutch_load_peak_bw``, ``cop_inside_share``, ``cop_outside_other_loaded_share``,
   ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``,
@@ -33,6 +38,7 @@ import math
 from pathlib import Path
 
 from exowalk.analysis.ground_targets import (
+    HIP_ROLL,
     SHARE,
     STEP,
     TARGET_NAMES,
@@ -49,6 +55,9 @@ SHARES = (0.0, 0.3, 0.5, 0.6, 0.7)  # `exowalk ground-sweep`'s default grid
 STEPS = (0.66, 0.5, 0.4)
 REPORT_SHARES = (0.0, 0.3, 0.6)  # `exowalk reproduce`'s smaller one
 REPORT_STEPS = (0.66, 0.4)
+# and its hip roll drives, times the base's: the drive as given and one with 1.5 x the torque
+# (12 A instead of the 8 A peak current), the least of the sweep's that meets the crutch load
+REPORT_HIP_ROLL = (1.0, 1.5)
 # the crutch spring's rule (docs/interpretation.md, "The crutches"): the softest load_at_fall with
 # which the default ARC walks 50 s; the softer two are in the report beside the grid
 RULE_POINTS = ({"controller": "arc", LOAD: 0.5}, {"controller": "arc", LOAD: 0.25})
@@ -57,19 +66,38 @@ TAKES_NAME = "what_it_takes.csv"
 TAKES_COLUMNS = ("controller", "target", "met", "point", "value", "points")
 
 
-def grid(shares=SHARES, steps=STEPS) -> list[dict]:
-    """The grid's points, each ``{SHARE: s, STEP: L}`` (the last axis varies fastest)."""
-    return [{SHARE: float(s), STEP: float(L)} for L in steps for s in shares]
+def grid(shares=SHARES, steps=STEPS, hip_roll_limits=None) -> list[dict]:
+    """The grid's points, each ``{SHARE: s, STEP: L}`` (and ``HIP_ROLL: tau`` with
+    ``hip_roll_limits``); the support varies fastest, the hip roll drive slowest."""
+    drives = [None] if hip_roll_limits is None else [float(v) for v in hip_roll_limits]
+    return [{SHARE: float(s), STEP: float(L), **({} if hr is None else {HIP_ROLL: hr})}
+            for hr in drives for L in steps for s in shares]
+
+
+def drive_limits(data: dict) -> list[float]:
+    """The six drive torque limits [N m] of the config dict ``data`` (JOINTS order)."""
+    from exowalk.config import config_from_dict
+    from exowalk.model.drive import drive_params
+
+    return [float(v) for v in drive_params(config_from_dict(data).plant.drive).torque_limit]
 
 
 def point_data(base: dict, point: dict) -> dict:
     """The config dict of ``point`` over ``base`` (:func:`exowalk.sweep.grid.config_data` of a
-    validated config); setting ``STEP`` also sets the initial step to half of it."""
+    validated config); setting ``STEP`` also sets the initial step to half of it, ``HIP_ROLL``
+    the torque limit of both hip roll drives (the other joints keep the base's)."""
+    from exowalk.joints import JOINTS
     from exowalk.sweep.grid import _set
 
     d = copy.deepcopy(base)
     for path, value in point.items():
         if path == "controller":
+            continue
+        if path == HIP_ROLL:
+            limits = drive_limits(base)
+            for j in ("lhr", "rhr"):
+                limits[JOINTS.index(j)] = float(value)
+            _set(d, ["plant", "drive", "torque_limit"], limits)
             continue
         _set(d, path.split("."), value)
         if path == STEP:
@@ -104,7 +132,8 @@ def _job(job: dict) -> dict:
 
 def _row(res: dict, point: dict) -> dict:
     row = {"point": res["params"]["label"], SHARE: point.get(SHARE, 0.0), STEP: point[STEP],
-           LOAD: point[LOAD], "grid": point["grid"], "controller": res["controller"], "status": res["status"],
+           LOAD: point[LOAD], HIP_ROLL: point.get(HIP_ROLL, math.nan), "grid": point["grid"],
+           "controller": res["controller"], "status": res["status"],
            "error": res.get("error", "")}
     if res["status"] != "ok":
         return row
@@ -128,7 +157,7 @@ def _row(res: dict, point: dict) -> dict:
 
 def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, steps=STEPS,
                      extra_points=(), duration=None, seed=None, backend="process",
-                     workers=None, echo=print) -> list[dict]:
+                     workers=None, echo=print, hip_roll_limits=None) -> list[dict]:
     """What the walk on the ground takes: each controller at every point of a crutch weight
     support x stride grid, issue 9's targets judged per walk (``exowalk ground-sweep``).
 
@@ -143,6 +172,9 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     shares, steps : sequence of float
         The grid: ``plant.ground.crutch.weight_support`` values and stride lengths
         ``gait.step.L_S`` [m] (the initial step is half of each); default the command's grid.
+    hip_roll_limits : sequence of float, optional
+        A third axis: the torque limit [N m] of both hip roll drives (default: the base's drive
+        only, no axis).
     extra_points : sequence of dict, default ()
         Further points (dotted path -> value, e.g. ``RULE_POINTS``), each walked by its
         ``"controller"`` or by every controller; their rows say ``grid = False`` and
@@ -165,6 +197,7 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     """
     import pandas as pd
 
+    from exowalk.joints import JOINTS
     from exowalk.sweep.grid import config_data
     from exowalk.sweep.runner import run_jobs
 
@@ -172,7 +205,10 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     base = config_data(base_cfg)
     base_load = float(base_cfg.plant.ground.crutch.load_at_fall)
     base_step = float(base_cfg.gait.step.L_S)
-    points: list[tuple[dict, list[str], bool]] = [(p, list(controllers), True) for p in grid(shares, steps)]
+    base_hr = drive_limits(base)[JOINTS.index("lhr")]
+    drive = hip_roll_limits is not None
+    points: list[tuple[dict, list[str], bool]] = [(p, list(controllers), True)
+                                                  for p in grid(shares, steps, hip_roll_limits)]
     for p in extra_points:
         p = dict(p)
         name = p.pop("controller", None)
@@ -180,8 +216,9 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     jobs, where = [], {}
     for p, names, on_grid in points:
         full = {SHARE: float(p.get(SHARE, base_cfg.plant.ground.crutch.weight_support)),
-                STEP: float(p.get(STEP, base_step)), LOAD: float(p.get(LOAD, base_load)), **p}
-        label = point_text(full) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
+                STEP: float(p.get(STEP, base_step)), LOAD: float(p.get(LOAD, base_load)),
+                HIP_ROLL: float(p.get(HIP_ROLL, base_hr)), **p}
+        label = point_text(full, drive) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
         data = point_data(base, p)
         for name in names:
             n = len(jobs)
@@ -230,5 +267,6 @@ def judge_rows(rows: list[dict]) -> None:
             r["met_" + t] = v
 
 
-__all__ = ["LOAD", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES", "STEPS", "grid", "judge_rows",
-           "point_data", "run_ground_sweep"]
+__all__ = ["LOAD", "REPORT_HIP_ROLL", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES", "STEPS", "grid",
+           "judge_rows",
+           "drive_limits", "point_data", "run_ground_sweep"]
