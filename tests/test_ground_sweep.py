@@ -132,7 +132,8 @@ def test_ground_sweep_command_end_to_end(tmp_path):
 
 @pytest.mark.parametrize("args, field", [(["--support", "2"], "--support"), (["--step", "x"], "--step"),
                                          (["--controllers", "nope"], "--controllers"),
-                                         (["--hip-roll-torque", "0"], "--hip-roll-torque")])
+                                         (["--hip-roll-torque", "0"], "--hip-roll-torque"),
+                                         (["--hip-roll-torque", "2y"], "--hip-roll-torque")])
 def test_ground_sweep_bad_arguments_are_one_line_exit_2(tmp_path, args, field):
     r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(tmp_path / "x"), *args],
                        capture_output=True, text=True)
@@ -160,3 +161,14 @@ def test_a_point_that_cannot_be_planned_is_a_row_and_exit_1(tmp_path):
     assert list(df["status"]) == ["error"] and "gait.step.L_S" in df["error"][0]
     takes = pd.read_csv(out / "what_it_takes.csv")
     assert len(takes) == 0 and list(takes.columns) == ["controller", "target", "met", "point", "value", "points"]
+
+
+def test_hip_roll_torques_read_as_newtons_or_as_multiples_of_the_drive():
+    from exowalk.cli.ground_cmd import _hip_rolls
+    from exowalk.config import ExowalkConfig
+    from exowalk.model.drive import drive_params
+
+    cfg = ExowalkConfig()
+    base = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+    assert _hip_rolls("1x, 1.5X,92.6", cfg) == (base, 1.5 * base, 92.6)
+    assert _hip_rolls(None, cfg) is None

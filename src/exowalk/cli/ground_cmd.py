@@ -38,6 +38,34 @@ def _floats(text: str | None, default: tuple, name: str, lo: float, hi: float) -
     return vals
 
 
+def _hip_rolls(text: str | None, cfg) -> tuple[float, ...] | None:
+    """``--hip-roll-torque``: N m, or multiples of the drive's hip roll limit (``1x,1.5x``)."""
+    if text is None:
+        return None
+    from exowalk.joints import JOINTS
+    from exowalk.model.drive import drive_params
+
+    base = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+    name = "--hip-roll-torque"
+    out = []
+    for tok in (t.strip() for t in text.split(",")):
+        if not tok:
+            continue
+        factor = tok.lower().endswith("x")
+        try:
+            v = float(tok[:-1] if factor else tok)
+        except ValueError:
+            raise ExowalkError(name, f"must be comma-separated torques [N m] or multiples like 1.5x, got {text!r}") \
+                from None
+        v = v * base if factor else v
+        if not (1.0 <= v <= 1000.0):
+            raise ExowalkError(name, f"torques must lie in [1, 1000] N m, got {v:g}")
+        out.append(v)
+    if not out:
+        raise ExowalkError(name, "no value given")
+    return tuple(out)
+
+
 @app.command("ground-sweep")
 def ground_sweep_cmd(
     out: OutOpt,
@@ -46,8 +74,8 @@ def ground_sweep_cmd(
     step: Annotated[Optional[str], typer.Option(
         "--step", help="Stride lengths gait.step.L_S [m], e.g. 0.66,0.4 (default 0.66,0.5,0.4).")] = None,
     hip_roll_torque: Annotated[Optional[str], typer.Option(
-        "--hip-roll-torque", help="Torque limits of both hip roll drives [N m], e.g. 61.7,92.6,123.4 "
-        "(default: the drive's, not swept).")] = None,
+        "--hip-roll-torque", help="Torque limits of both hip roll drives [N m] or multiples of the "
+        "drive's, e.g. 1x,1.5x,2x (default: the drive's, not swept).")] = None,
     controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated names.")] = "pd,arc",
     duration: DurationOpt = None,
     seed: SeedOpt = None,
@@ -69,7 +97,7 @@ def ground_sweep_cmd(
     check_duration(duration)
     shares = _floats(support, gs.SHARES, "--support", 0.0, 1.0)
     steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
-    hip_rolls = None if hip_roll_torque is None else _floats(hip_roll_torque, (), "--hip-roll-torque", 1.0, 1000.0)
+    hip_rolls = _hip_rolls(hip_roll_torque, cfg)
     names_ = parse_controllers(controllers)
     check_backend("process", workers)
     folder = out_dir(out)

@@ -126,11 +126,11 @@ def reproduce(
         try:
             walk_on_ground(ground_cfg, out_dir(folder / "ground"), names, duration, seed, echo=typer.echo)
             hr0 = float(drive_params(ground_cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
-            hip_rolls = tuple(round(f * hr0, 2) for f in REPORT_HIP_ROLL)
+            hip_rolls = tuple(f * hr0 for f in REPORT_HIP_ROLL)
             typer.echo("what the walk on the ground takes: crutch weight support "
                        f"{', '.join(f'{v:g}' for v in REPORT_SHARES)} x stride "
                        f"{', '.join(f'{v:g}' for v in REPORT_STEPS)} m x hip roll drive "
-                       f"{', '.join(f'{v:g}' for v in hip_rolls)} N m, {' and '.join(names)}")
+                       f"{', '.join(f'{v:.1f}' for v in hip_rolls)} N m, {' and '.join(names)}")
             run_ground_sweep(ground_cfg, folder / "ground", tuple(names), REPORT_SHARES, REPORT_STEPS,
                              RULE_POINTS if names[1] == "arc" else (), duration=duration, seed=seed,
                              echo=typer.echo, hip_roll_limits=hip_rolls)
