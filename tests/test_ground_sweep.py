@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from exowalk.analysis.ground_targets import HIP_ROLL, SHARE, STEP, TARGET_NAMES, judge, what_it_takes
+from exowalk.analysis.ground_targets import HEEL, HIP_ROLL, SHARE, STEP, TARGET_NAMES, judge, what_it_takes
 from exowalk.joints import JOINTS
 from exowalk.sweep.ground import drive_limits, grid, judge_rows, point_data
 
@@ -111,6 +111,23 @@ def test_what_it_takes_prefers_the_weaker_hip_roll_drive_at_equal_support():
     assert one["point"] == "support 0 %, L_S 0.4 m"
 
 
+def test_the_heel_lift_axis_is_a_gait_path_and_the_least_lift_is_preferred():
+    from exowalk.config import ExowalkConfig, config_from_dict
+    from exowalk.sweep.grid import config_data
+
+    pts = grid((0.0,), (0.4,), None, (0.0, 0.05))
+    assert [p[HEEL] for p in pts] == [0.0, 0.05] and all(HIP_ROLL not in p for p in pts)
+    assert len(grid((0.0, 0.3), (0.4, 0.3), (61.7, 92.6), (0.0, 0.05))) == 16
+    c = config_from_dict(point_data(config_data(ExowalkConfig()), pts[1]))
+    assert c.gait.heel_lift == 0.05
+    rows = [{**_row(0.6, 0.4, "arc"), HEEL: 0.05, "point": "a"},
+            {**_row(0.6, 0.4, "arc", lim=0.5), HEEL: 0.0, "point": "b"},
+            {**_row(0.6, 0.3, "arc"), HEEL: 0.0, "point": "c"}]
+    judge_rows(rows)
+    res = {r["target"]: r for r in what_it_takes(rows)}["at_limit"]
+    assert res["point"] == "support 60 %, L_S 0.3 m, heel lift 0 m"  # no lift beats a longer stride
+
+
 @pytest.mark.slow
 def test_ground_sweep_command_end_to_end(tmp_path):
     out = tmp_path / "gs"
@@ -133,7 +150,8 @@ def test_ground_sweep_command_end_to_end(tmp_path):
 @pytest.mark.parametrize("args, field", [(["--support", "2"], "--support"), (["--step", "x"], "--step"),
                                          (["--controllers", "nope"], "--controllers"),
                                          (["--hip-roll-torque", "0"], "--hip-roll-torque"),
-                                         (["--hip-roll-torque", "2y"], "--hip-roll-torque")])
+                                         (["--hip-roll-torque", "2y"], "--hip-roll-torque"),
+                                         (["--heel-lift", "0.5"], "--heel-lift")])
 def test_ground_sweep_bad_arguments_are_one_line_exit_2(tmp_path, args, field):
     r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(tmp_path / "x"), *args],
                        capture_output=True, text=True)

@@ -25,7 +25,17 @@ from pathlib import Path
 
 import numpy as np
 
-from exowalk.analysis.ground_targets import HIP_ROLL, SHARE, STEP, TARGET_TEXT, TARGETS, judge, peak_speed, pitch_rmse
+from exowalk.analysis.ground_targets import (
+    HEEL,
+    HIP_ROLL,
+    SHARE,
+    STEP,
+    TARGET_TEXT,
+    TARGETS,
+    judge,
+    peak_speed,
+    pitch_rmse,
+)
 from exowalk.analysis.report import Figure, Section, Table
 from exowalk.joints import JOINTS
 
@@ -234,8 +244,8 @@ SWEEP_PANELS = (("at_limit_share", "torque at the limit [% of ticks]", "at_limit
 
 
 def sweep_figure(csv: str | Path, png: str | Path) -> Path:
-    """``ground_sweep.png``: per controller (rows; one row per hip roll drive when the sweep
-    varied it) and measure (columns: at-limit share, mean crutch load, CoP inside share) a grid
+    """``ground_sweep.png``: per controller (rows; one row per hip roll drive and heel lift
+    where the sweep varied them) and measure (columns: at-limit share, mean crutch load, CoP inside share) a grid
     of crutch weight support (x) x stride (y), each cell the walk's value in %, framed bold where
     its target is met and hatched where the walk fell; the grid points of ``ground_sweep.csv``
     only."""
@@ -246,16 +256,23 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
     if "grid" in df:
         df = df[df["grid"].astype(str) == "True"]
     df = df[df["status"] == "ok"]
-    hr = df[HIP_ROLL] if HIP_ROLL in df else pd.Series(np.nan, index=df.index)
-    drives = sorted(set(hr.dropna()))
-    many = len(drives) > 1
-    groups = [(name, d) for name in dict.fromkeys(df["controller"]) for d in (drives if many else [None])]
+    def axis(col):
+        v = df[col] if col in df else pd.Series(np.nan, index=df.index)
+        vals = sorted(set(v.dropna()))
+        return v, (vals if len(vals) > 1 else [None])
+
+    hr, drives = axis(HIP_ROLL)
+    hl, heels = axis(HEEL)
+    groups = [(name, d, h) for name in dict.fromkeys(df["controller"]) for h in heels for d in drives]
     shares = sorted(set(df[SHARE]))
     steps = sorted(set(df[STEP]), reverse=True)
     fig, axs = plt.subplots(max(len(groups), 1), len(SWEEP_PANELS), squeeze=False,
                             figsize=(3.6 * len(SWEEP_PANELS), 0.9 + max(0.55 * len(steps), 1.3) * max(len(groups), 1)))
-    for r, (name, d) in enumerate(groups):
-        mine = df[(df["controller"] == name) & ((hr == d) if d is not None else True)]
+    for r, (name, d, h) in enumerate(groups):
+        mine = df[(df["controller"] == name) & ((hr == d) if d is not None else True)
+                  & ((hl == h) if h is not None else True)]
+        what = ", ".join(([] if d is None else [f"hip roll {d:.0f} N m"])
+                         + ([] if h is None else [f"heel lift {h:g} m"]))
         for c, (col, title, target, (lo, hi)) in enumerate(SWEEP_PANELS):
             ax = axs[r, c]
             val = np.full((len(steps), len(shares)), np.nan)
@@ -275,7 +292,7 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
             if r == len(groups) - 1:
                 ax.set_xlabel("crutch weight support", fontsize=8)
             if c == 0:
-                ax.set_ylabel("stride L_S" + ("" if d is None else f"\n(hip roll {d:.0f} N m)"), fontsize=8)
+                ax.set_ylabel("stride L_S" + ("" if not what else f"\n({what})"), fontsize=8)
     fig.suptitle("What the walk on the ground takes (bold frame: target met; hatched: the walk fell)", fontsize=10)
     fig.tight_layout()
     png = Path(png)
@@ -297,8 +314,8 @@ def takes_table(csv: str | Path) -> Table:
                                                                   "NOT met at any point; best")
         rows.append([r["controller"], TARGET_TEXT.get(r["target"], r["target"]), verdict, r["point"], r["value"]])
     return Table("What it takes: for each target, the least crutch weight support (then the weakest hip roll "
-                 "drive, where the sweep varies it, then the longest stride) of the sweep that meets it "
-                 "(what_it_takes.csv)",
+                 "drive and the least heel lift, where the sweep varies them, then the longest stride) of the "
+                 "sweep that meets it (what_it_takes.csv)",
                  ["controller", "target (issue 9)", "verdict", "point", "measured there"], rows)
 
 
@@ -363,7 +380,7 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
         png = sweep_figure(sweep_csv, Path(sweep_csv).with_name("ground_sweep.png"))
         figs.append(Figure(os.path.relpath(png, rel), "What it takes, per controller and measure: the walks of "
                                                       "ground_sweep.csv over crutch weight support x stride "
-                                                      "(one row of panels per hip roll drive)."))
+                                                      "(one row of panels per hip roll drive and heel lift)."))
     return [Section("Walking on the ground", text=text, figures=figs, tables=tables)]
 
 

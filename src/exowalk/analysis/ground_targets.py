@@ -21,7 +21,8 @@ vs_pd         the mean RMSE of the four pitch joints <= 1/3 of PD's at the same 
 sweep that meets it: the smallest constant weight support share on the crutches
 (``plant.ground.crutch.weight_support``, what the arms carry), among equal shares the weakest
 hip roll drive (``hip_roll_limit_nm``, when the sweep varies the drive: the least change of the
-hardware), and then the longest step (``gait.step.L_S``, the least change of the gait). A target that no point of the
+hardware), then the least heel lift (``gait.heel_lift``, when the sweep varies it), and then the
+longest step (``gait.step.L_S``, the least change of the gait). A target that no point of the
 sweep meets is said so, with the best value the sweep saw (on a walk that did not fall, if
 there is one). Nothing here guesses: every
 answer is a run of the sweep.
@@ -47,6 +48,7 @@ TARGET_TEXT = {
 SHARE = "plant.ground.crutch.weight_support"
 STEP = "gait.step.L_S"
 HIP_ROLL = "hip_roll_limit_nm"  # the torque limit of both hip roll drives at a point [N m]
+HEEL = "gait.heel_lift"
 
 
 def pitch_rmse(m: dict) -> float:
@@ -133,32 +135,39 @@ def _on_grid(row: dict) -> bool:
     return str(row.get("grid", True)) == "True"  # True, numpy's True or "True" read back from a CSV
 
 
-def _hip_roll(row: dict) -> float:
-    v = row.get(HIP_ROLL)
+def _num(row: dict, key: str) -> float:
     try:
-        return float(v)
+        return float(row.get(key))  # type: ignore[arg-type]
     except (TypeError, ValueError):
         return math.nan
 
 
-def point_text(row: dict, drive: bool = False) -> str:
-    """``support 30 %, L_S 0.4 m`` (and ``, hip roll drive 92.6 N m`` with ``drive``)."""
+def point_text(row: dict, drive: bool = False, heel: bool = False) -> str:
+    """``support 30 %, L_S 0.4 m`` (and ``, hip roll drive 92.6 N m`` with ``drive``,
+    ``, heel lift 0.05 m`` with ``heel``)."""
     share, step = float(row[SHARE]), float(row[STEP])
-    hr = _hip_roll(row)
-    return f"support {100 * share:.0f} %, L_S {step:g} m" + (
-        f", hip roll drive {hr:.1f} N m" if drive and not math.isnan(hr) else "")
+    hr, hl = _num(row, HIP_ROLL), _num(row, HEEL)
+    return (f"support {100 * share:.0f} %, L_S {step:g} m"
+            + (f", hip roll drive {hr:.1f} N m" if drive and not math.isnan(hr) else "")
+            + (f", heel lift {hl:g} m" if heel and not math.isnan(hl) else ""))
 
 
-def _least(row: dict) -> tuple[float, float, float]:
-    hr = _hip_roll(row)
-    return float(row[SHARE]), (0.0 if math.isnan(hr) else hr), -float(row[STEP])
+def _least(row: dict) -> tuple[float, float, float, float]:
+    hr, hl = _num(row, HIP_ROLL), _num(row, HEEL)
+    return (float(row[SHARE]), 0.0 if math.isnan(hr) else hr, 0.0 if math.isnan(hl) else hl,
+            -float(row[STEP]))
+
+
+def _varies(rows: list[dict], key: str) -> bool:
+    return len({v for v in (_num(r, key) for r in rows) if not math.isnan(v)}) > 1
 
 
 def what_it_takes(rows: list[dict]) -> list[dict]:
     """For each controller and target, the least point of a ground sweep that meets it.
 
-    Least: the smallest constant crutch weight support share, then the weakest hip roll drive
-    (when the rows differ in it), then the longest stride (module docstring). Where no point
+    Least: the smallest constant crutch weight support share, then the weakest hip roll drive,
+    then the least heel lift (each where the rows differ in it), then the longest stride (module
+    docstring). Where no point
     meets a target, the closest point (a walk that lasted, if any).
 
     Parameters
@@ -178,7 +187,7 @@ def what_it_takes(rows: list[dict]) -> list[dict]:
         ``points`` (how many points were judged).
     """
     rows = [r for r in rows if _on_grid(r)]
-    drive = len({_hip_roll(r) for r in rows if not math.isnan(_hip_roll(r))}) > 1
+    drive, heel = _varies(rows, HIP_ROLL), _varies(rows, HEEL)
     out = []
     names = list(dict.fromkeys(r["controller"] for r in rows))
     for name in names:
@@ -197,10 +206,10 @@ def what_it_takes(rows: list[dict]) -> list[dict]:
                 # a walk that lasted beats one that fell (its numbers cover the whole walk)
                 best = min(judged, key=lambda r: (bool(r["fell"]) and target != "no_fall", _score(r, target),
                                                   *_least(r)))
-            out.append({"controller": name, "target": target, "met": bool(ok), "point": point_text(best, drive),
+            out.append({"controller": name, "target": target, "met": bool(ok), "point": point_text(best, drive, heel),
                         "value": _value(best, target), "points": len(judged)})
     return out
 
 
-__all__ = ["HIP_ROLL", "PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "judge", "peak_speed", "pitch_rmse",
+__all__ = ["HEEL", "HIP_ROLL", "PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "judge", "peak_speed", "pitch_rmse",
            "what_it_takes"]

@@ -3,13 +3,13 @@
 Walks each controller on the ground at every point of a grid of crutch weight support shares
 (``--support``) and step lengths (``--step``, the stride ``gait.step.L_S``; the initial step is
 half of it), optionally of hip roll drives (``--hip-roll-torque``, the torque limit of both hip
-roll joints [N m]), and judges issue 9's targets at each point (:mod:`exowalk.sweep.ground`). Writes
-``--out DIR/ground_sweep.csv`` (one row per point and controller) and ``what_it_takes.csv`` (for
-each controller and target, the least support, then the weakest hip roll drive, then the
-longest step, that meets it; or the
-best point, when none does), prints the second as a table and draws ``ground_sweep.png``
-(:func:`~exowalk.analysis.figures_ground.sweep_figure`; ``--no-figures`` skips it). Exit
-status 1 when a point failed to run (its row says why), 2 on a bad argument.
+roll joints [N m]) and heel lifts (``--heel-lift``, ``gait.heel_lift`` [m]), and judges issue
+9's targets at each point (:mod:`exowalk.sweep.ground`). Writes ``--out DIR/ground_sweep.csv``
+(one row per point and controller) and ``what_it_takes.csv`` (for each controller and target,
+the least support, then the weakest hip roll drive, the least heel lift and the longest step,
+that meets it; or the best point, when none does), prints the second as a table and draws
+``ground_sweep.png`` (:func:`~exowalk.analysis.figures_ground.sweep_figure`; ``--no-figures``
+skips it). Exit status 1 when a point failed to run (its row says why), 2 on a bad argument.
 """
 
 from __future__ import annotations
@@ -76,6 +76,8 @@ def ground_sweep_cmd(
     hip_roll_torque: Annotated[Optional[str], typer.Option(
         "--hip-roll-torque", help="Torque limits of both hip roll drives [N m] or multiples of the "
         "drive's, e.g. 1x,1.5x,2x (default: the drive's, not swept).")] = None,
+    heel_lift: Annotated[Optional[str], typer.Option(
+        "--heel-lift", help="gait.heel_lift values [m], e.g. 0,0.05 (default: the config's, not swept).")] = None,
     controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated names.")] = "pd,arc",
     duration: DurationOpt = None,
     seed: SeedOpt = None,
@@ -98,13 +100,15 @@ def ground_sweep_cmd(
     shares = _floats(support, gs.SHARES, "--support", 0.0, 1.0)
     steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
     hip_rolls = _hip_rolls(hip_roll_torque, cfg)
+    heels = None if heel_lift is None else _floats(heel_lift, (), "--heel-lift", 0.0, 0.2)
     names_ = parse_controllers(controllers)
     check_backend("process", workers)
     folder = out_dir(out)
     rows = gs.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,
-                               workers=workers, echo=typer.echo, hip_roll_limits=hip_rolls)
+                               workers=workers, echo=typer.echo, hip_roll_limits=hip_rolls,
+                               heel_lifts=heels)
     table = Table(title="What the walk on the ground takes (least support, then the weakest hip roll drive, "
-                  "then the longest step)")
+                  "the least heel lift, the longest step)")
     for col in ("controller", "target", "met", "at", "value"):
         table.add_column(col)
     takes = what_it_takes([r for r in rows if r.get("status") == "ok"])

@@ -118,7 +118,14 @@ def reproduce(
         from exowalk.cli.simulate_cmd import best_arc, walk_on_ground
         from exowalk.joints import JOINTS
         from exowalk.model.drive import drive_params
-        from exowalk.sweep.ground import REPORT_HIP_ROLL, REPORT_SHARES, REPORT_STEPS, RULE_POINTS, run_ground_sweep
+        from exowalk.sweep.ground import (
+            REPORT_HEEL_LIFT,
+            REPORT_HIP_ROLL,
+            REPORT_SHARES,
+            REPORT_STEPS,
+            RULE_POINTS,
+            run_ground_sweep,
+        )
 
         best = best_arc(results)
         names = ["pd", "arc" if best == "arc-model" else best]
@@ -130,10 +137,11 @@ def reproduce(
             typer.echo("what the walk on the ground takes: crutch weight support "
                        f"{', '.join(f'{v:g}' for v in REPORT_SHARES)} x stride "
                        f"{', '.join(f'{v:g}' for v in REPORT_STEPS)} m x hip roll drive "
-                       f"{', '.join(f'{v:.1f}' for v in hip_rolls)} N m, {' and '.join(names)}")
+                       f"{', '.join(f'{v:.1f}' for v in hip_rolls)} N m x heel lift "
+                       f"{', '.join(f'{v:g}' for v in REPORT_HEEL_LIFT)} m, {' and '.join(names)}")
             run_ground_sweep(ground_cfg, folder / "ground", tuple(names), REPORT_SHARES, REPORT_STEPS,
                              RULE_POINTS if names[1] == "arc" else (), duration=duration, seed=seed,
-                             echo=typer.echo, hip_roll_limits=hip_rolls)
+                             echo=typer.echo, hip_roll_limits=hip_rolls, heel_lifts=REPORT_HEEL_LIFT)
             sections += ground_sections({n: folder / "ground" / n for n in names}, folder, note=[
                 f"The ARC variant is the one with the lowest mean RMSE in the comparison above ({names[1]}).",
                 hip_roll_note(ground_cfg)],

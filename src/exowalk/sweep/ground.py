@@ -1,5 +1,6 @@
 """What the walk on the ground takes: a grid of crutch weight support x step length (x hip roll
-drive, optionally), each controller walking at each point, every target of issue 9 judged there.
+drive x heel lift, optionally), each controller walking at each point, every target of issue 9
+judged there.
 
 A point sets ``plant.ground.crutch.weight_support = s`` (a constant upward share of the total
 weight at the pelvis: what the arms carry on the crutches) and ``gait.step.L_S = L`` with
@@ -8,16 +9,19 @@ over the base config on the ground; with ``hip_roll_limits`` a third axis sets t
 limit of both hip roll drives (``plant.drive.torque_limit`` at ``lhr`` and ``rhr``, the other
 joints keeping the base's): the joint whose drive is short in single support
 (:func:`exowalk.planning.drive_limits.static_hip_roll`: 104.2 N m held against 61.7), so that the
-sweep can say what drive a walk without crutch help takes. Optional extra points set any paths
-(the crutch spring's rule points: ``plant.ground.crutch.load_at_fall``). Each (point, controller) is one job of
-:func:`exowalk.sweep.runner.run_jobs` (worker processes by default): plan (the drive retiming
-and the multibody correction run for every point), simulate for the walk's duration, measure.
+sweep can say what drive a walk without crutch help takes; with ``heel_lifts`` a fourth sets
+``gait.heel_lift`` (the swing ankle's early lift, :mod:`exowalk.planning.ankle`: the trailing
+foot no longer drags into the plan's single support, which the CoP target judges). Optional
+extra points set any paths (the crutch spring's rule points: ``plant.ground.crutch.load_at_fall``).
+Each (point, controller) is one job of :func:`exowalk.sweep.runner.run_jobs` (worker processes
+by default): plan (the drive retiming and the multibody correction run for every point),
+simulate for the walk's duration, measure.
 
 Files (``folder``):
 
 - ``ground_sweep.csv``: one row per point and controller: ``point``, the three crutch/step
-  paths, ``hip_roll_limit_nm`` (the hip roll drives' limit there), ``grid`` (False for an extra
-  point), ``controller``, ``status``/``error``, ``fell``,
+  paths, ``hip_roll_limit_nm`` (the hip roll drives' limit there), ``gait.heel_lift``, ``grid``
+  (False for an extra point), ``controller``, ``status``/``error``, ``fell``,
   ``fall_time_s``, ``fall_reason``, ``duration_s``, ``crutch_load_mean_bw``,
   ``crutch_load_peak_bw``, ``cop_inside_share``, ``cop_outside_other_loaded_share``,
   ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``,
@@ -38,6 +42,7 @@ import math
 from pathlib import Path
 
 from exowalk.analysis.ground_targets import (
+    HEEL,
     HIP_ROLL,
     SHARE,
     STEP,
@@ -58,6 +63,8 @@ REPORT_STEPS = (0.66, 0.4)
 # and its hip roll drives, times the base's: the drive as given and one with 1.5 x the torque
 # (12 A instead of the 8 A peak current), the least of the sweep's that meets the crutch load
 REPORT_HIP_ROLL = (1.0, 1.5)
+# and its heel lifts [m]: eq. 13 alone and the 5 cm early-swing lift with which the CoP target is met
+REPORT_HEEL_LIFT = (0.0, 0.05)
 # the crutch spring's rule (docs/interpretation.md, "The crutches"): the softest load_at_fall with
 # which the default ARC walks 50 s; the softer two are in the report beside the grid
 RULE_POINTS = ({"controller": "arc", LOAD: 0.5}, {"controller": "arc", LOAD: 0.25})
@@ -66,12 +73,15 @@ TAKES_NAME = "what_it_takes.csv"
 TAKES_COLUMNS = ("controller", "target", "met", "point", "value", "points")
 
 
-def grid(shares=SHARES, steps=STEPS, hip_roll_limits=None) -> list[dict]:
+def grid(shares=SHARES, steps=STEPS, hip_roll_limits=None, heel_lifts=None) -> list[dict]:
     """The grid's points, each ``{SHARE: s, STEP: L}`` (and ``HIP_ROLL: tau`` with
-    ``hip_roll_limits``); the support varies fastest, the hip roll drive slowest."""
+    ``hip_roll_limits``, ``HEEL: H`` with ``heel_lifts``); the support varies fastest, the heel
+    lift slowest."""
     drives = [None] if hip_roll_limits is None else [float(v) for v in hip_roll_limits]
-    return [{SHARE: float(s), STEP: float(L), **({} if hr is None else {HIP_ROLL: hr})}
-            for hr in drives for L in steps for s in shares]
+    heels = [None] if heel_lifts is None else [float(v) for v in heel_lifts]
+    return [{SHARE: float(s), STEP: float(L), **({} if hr is None else {HIP_ROLL: hr}),
+             **({} if hl is None else {HEEL: hl})}
+            for hl in heels for hr in drives for L in steps for s in shares]
 
 
 def drive_limits(data: dict) -> list[float]:
@@ -132,7 +142,8 @@ def _job(job: dict) -> dict:
 
 def _row(res: dict, point: dict) -> dict:
     row = {"point": res["params"]["label"], SHARE: point.get(SHARE, 0.0), STEP: point[STEP],
-           LOAD: point[LOAD], HIP_ROLL: point.get(HIP_ROLL, math.nan), "grid": point["grid"],
+           LOAD: point[LOAD], HIP_ROLL: point.get(HIP_ROLL, math.nan),
+           HEEL: point.get(HEEL, math.nan), "grid": point["grid"],
            "controller": res["controller"], "status": res["status"],
            "error": res.get("error", "")}
     if res["status"] != "ok":
@@ -157,7 +168,7 @@ def _row(res: dict, point: dict) -> dict:
 
 def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, steps=STEPS,
                      extra_points=(), duration=None, seed=None, backend="process",
-                     workers=None, echo=print, hip_roll_limits=None) -> list[dict]:
+                     workers=None, echo=print, hip_roll_limits=None, heel_lifts=None) -> list[dict]:
     """What the walk on the ground takes: each controller at every point of a crutch weight
     support x stride grid, issue 9's targets judged per walk (``exowalk ground-sweep``).
 
@@ -175,6 +186,8 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     hip_roll_limits : sequence of float, optional
         A third axis: the torque limit [N m] of both hip roll drives (default: the base's drive
         only, no axis).
+    heel_lifts : sequence of float, optional
+        A fourth axis: ``gait.heel_lift`` [m] (default: the base's, no axis).
     extra_points : sequence of dict, default ()
         Further points (dotted path -> value, e.g. ``RULE_POINTS``), each walked by its
         ``"controller"`` or by every controller; their rows say ``grid = False`` and
@@ -206,9 +219,10 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     base_load = float(base_cfg.plant.ground.crutch.load_at_fall)
     base_step = float(base_cfg.gait.step.L_S)
     base_hr = drive_limits(base)[JOINTS.index("lhr")]
-    drive = hip_roll_limits is not None
+    base_heel = float(base_cfg.gait.heel_lift)
+    drive, heel = hip_roll_limits is not None, heel_lifts is not None
     points: list[tuple[dict, list[str], bool]] = [(p, list(controllers), True)
-                                                  for p in grid(shares, steps, hip_roll_limits)]
+                                                  for p in grid(shares, steps, hip_roll_limits, heel_lifts)]
     for p in extra_points:
         p = dict(p)
         name = p.pop("controller", None)
@@ -217,8 +231,8 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     for p, names, on_grid in points:
         full = {SHARE: float(p.get(SHARE, base_cfg.plant.ground.crutch.weight_support)),
                 STEP: float(p.get(STEP, base_step)), LOAD: float(p.get(LOAD, base_load)),
-                HIP_ROLL: float(p.get(HIP_ROLL, base_hr)), **p}
-        label = point_text(full, drive) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
+                HIP_ROLL: float(p.get(HIP_ROLL, base_hr)), HEEL: float(p.get(HEEL, base_heel)), **p}
+        label = point_text(full, drive, heel) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
         data = point_data(base, p)
         for name in names:
             n = len(jobs)
@@ -267,6 +281,7 @@ def judge_rows(rows: list[dict]) -> None:
             r["met_" + t] = v
 
 
-__all__ = ["LOAD", "REPORT_HIP_ROLL", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES", "STEPS", "grid",
+__all__ = ["LOAD", "REPORT_HEEL_LIFT", "REPORT_HIP_ROLL", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES",
+           "STEPS", "grid",
            "judge_rows",
            "drive_limits", "point_data", "run_ground_sweep"]
