@@ -162,7 +162,7 @@ def _varies(rows: list[dict], key: str) -> bool:
     return len({v for v in (_num(r, key) for r in rows) if not math.isnan(v)}) > 1
 
 
-def what_it_takes(rows: list[dict]) -> list[dict]:
+def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
     """For each controller and target, the least point of a ground sweep that meets it.
 
     Least: the smallest constant crutch weight support share, then the weakest hip roll drive,
@@ -177,6 +177,9 @@ def what_it_takes(rows: list[dict]) -> list[dict]:
         the two swept paths (``SHARE``, ``STEP``), ``controller``, the measured columns and
         ``met_<target>`` (True, False or None / NaN for not judged); a row whose ``grid`` is False
         (an extra point of the sweep) is left out.
+    show : tuple of str, default ()
+        Optional axes (``HIP_ROLL``, ``HEEL``) to name in each point's text even where the rows do
+        not differ in them (an axis the rows differ in is always named).
 
     Returns
     -------
@@ -187,7 +190,7 @@ def what_it_takes(rows: list[dict]) -> list[dict]:
         ``points`` (how many points were judged).
     """
     rows = [r for r in rows if _on_grid(r)]
-    drive, heel = _varies(rows, HIP_ROLL), _varies(rows, HEEL)
+    drive, heel = (HIP_ROLL in show or _varies(rows, HIP_ROLL)), (HEEL in show or _varies(rows, HEEL))
     out = []
     names = list(dict.fromkeys(r["controller"] for r in rows))
     for name in names:

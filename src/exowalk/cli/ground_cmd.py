@@ -87,10 +87,10 @@ def ground_sweep_cmd(
     config: ConfigOpt = None,
 ) -> None:
     """What the walk on the ground takes: the targets judged over crutch support x step length."""
+    import pandas as pd
     from rich.console import Console
     from rich.table import Table
 
-    from exowalk.analysis.ground_targets import what_it_takes
     from exowalk.sweep import ground as gs
     from exowalk.sweep.grid import parse_controllers
     from exowalk.sweep.runner import check_backend
@@ -111,9 +111,9 @@ def ground_sweep_cmd(
                   "the least heel lift, the longest step)")
     for col in ("controller", "target", "met", "at", "value"):
         table.add_column(col)
-    takes = what_it_takes([r for r in rows if r.get("status") == "ok"])
-    for r in takes:
-        met = "-" if r["met"] is None else ("met" if r["met"] else "NOT met (best point)")
+    takes = pd.read_csv(folder / gs.TAKES_NAME, keep_default_na=False, na_values=[""]).to_dict("records")
+    for r in takes:  # as written (what_it_takes of the rows, the swept axes named)
+        met = "-" if pd.isna(r["met"]) else ("met" if str(r["met"]) == "True" else "NOT met (best point)")
         table.add_row(r["controller"], r["target"], met, r["point"], r["value"])
     if takes:
         Console(width=110).print(table)

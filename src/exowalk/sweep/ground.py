@@ -221,6 +221,7 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     base_hr = drive_limits(base)[JOINTS.index("lhr")]
     base_heel = float(base_cfg.gait.heel_lift)
     drive, heel = hip_roll_limits is not None, heel_lifts is not None
+    axes = (HIP_ROLL,) * drive + (HEEL,) * heel
     points: list[tuple[dict, list[str], bool]] = [(p, list(controllers), True)
                                                   for p in grid(shares, steps, hip_roll_limits, heel_lifts)]
     for p in extra_points:
@@ -254,7 +255,7 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     judge_rows(rows)
     Path(folder).mkdir(parents=True, exist_ok=True)
     pd.DataFrame(rows).to_csv(Path(folder) / CSV_NAME, index=False, float_format="%.6g")
-    takes = what_it_takes([r for r in rows if r.get("status") == "ok"])
+    takes = what_it_takes([r for r in rows if r.get("status") == "ok"], show=axes)
     pd.DataFrame(takes, columns=list(TAKES_COLUMNS)).to_csv(Path(folder) / TAKES_NAME, index=False)
     return rows
 
