@@ -264,10 +264,12 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
     hr, drives = axis(HIP_ROLL)
     hl, heels = axis(HEEL)
     groups = [(name, d, h) for name in dict.fromkeys(df["controller"]) for h in heels for d in drives]
+    many = drives != [None] or heels != [None]
     shares = sorted(set(df[SHARE]))
     steps = sorted(set(df[STEP]), reverse=True)
     fig, axs = plt.subplots(max(len(groups), 1), len(SWEEP_PANELS), squeeze=False,
-                            figsize=(3.6 * len(SWEEP_PANELS), 0.9 + max(0.55 * len(steps), 1.3) * max(len(groups), 1)))
+                            figsize=(3.6 * len(SWEEP_PANELS),
+                                     0.9 + (max(0.55 * len(steps), 1.3) + 0.25 * many) * max(len(groups), 1)))
     for r, (name, d, h) in enumerate(groups):
         mine = df[(df["controller"] == name) & ((hr == d) if d is not None else True)
                   & ((hl == h) if h is not None else True)]
@@ -288,11 +290,11 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
                       vmin=lo, vmax=hi, alpha=0.75)
             ax.set_xticks(range(len(shares)), [f"{100 * v:.0f} %" for v in shares], fontsize=8)
             ax.set_yticks(range(len(steps)), [f"{v:g} m" for v in steps], fontsize=8)
-            ax.set_title(f"{name}: {title}", fontsize=9)
+            ax.set_title(f"{name}: {title}" if not what else f"{name} ({what}):\n{title}", fontsize=9)
             if r == len(groups) - 1:
                 ax.set_xlabel("crutch weight support", fontsize=8)
             if c == 0:
-                ax.set_ylabel("stride L_S" + ("" if not what else f"\n({what})"), fontsize=8)
+                ax.set_ylabel("stride L_S", fontsize=8)
     fig.suptitle("What the walk on the ground takes (bold frame: target met; hatched: the walk fell)", fontsize=10)
     fig.tight_layout()
     png = Path(png)
