@@ -145,6 +145,16 @@ def test_ground_sweep_command_end_to_end(tmp_path):
     assert set(takes.loc[takes["controller"] == "arc", "target"]) == set(TARGET_NAMES)
     assert "What the walk on the ground takes" in r.stdout
     assert (out / "ground_sweep.png").stat().st_size > 10_000
+    # each named point's configuration, to walk it again: the support and stride of that point
+    from exowalk.config import load_config
+
+    for t in takes.to_dict("records"):
+        if t["point"] == "-":
+            continue
+        c = load_config(out / t["config"])
+        assert t["point"].startswith(f"support {100 * c.plant.ground.crutch.weight_support:.0f} %, "
+                                     f"L_S {c.gait.step.L_S:g} m")
+        assert c.plant.condition == "ground" and c.gait.initial_step.L_S == pytest.approx(c.gait.step.L_S / 2)
 
 
 @pytest.mark.parametrize("args, field", [(["--support", "2"], "--support"), (["--step", "x"], "--step"),
@@ -178,7 +188,8 @@ def test_a_point_that_cannot_be_planned_is_a_row_and_exit_1(tmp_path):
     df = pd.read_csv(out / "ground_sweep.csv")
     assert list(df["status"]) == ["error"] and "gait.step.L_S" in df["error"][0]
     takes = pd.read_csv(out / "what_it_takes.csv")
-    assert len(takes) == 0 and list(takes.columns) == ["controller", "target", "met", "point", "value", "points"]
+    assert len(takes) == 0
+    assert list(takes.columns) == ["controller", "target", "met", "point", "value", "points", "config"]
 
 
 def test_hip_roll_torques_read_as_newtons_or_as_multiples_of_the_drive():

@@ -314,11 +314,14 @@ def takes_table(csv: str | Path) -> Table:
         met = r["met"]
         verdict = "not judged" if pd.isna(met) or met == "" else ("met at" if str(met) == "True" else
                                                                   "NOT met at any point; best")
-        rows.append([r["controller"], TARGET_TEXT.get(r["target"], r["target"]), verdict, r["point"], r["value"]])
+        cfg = r.get("config")
+        rows.append([r["controller"], TARGET_TEXT.get(r["target"], r["target"]), verdict, r["point"], r["value"],
+                     "-" if cfg is None or pd.isna(cfg) or cfg == "" else str(cfg)])
     return Table("What it takes: for each target, the least crutch weight support (then the weakest hip roll "
                  "drive and the least heel lift, where the sweep varies them, then the longest stride) of the "
-                 "sweep that meets it (what_it_takes.csv)",
-                 ["controller", "target (issue 9)", "verdict", "point", "measured there"], rows)
+                 "sweep that meets it (what_it_takes.csv; the point's configuration beside it, for exowalk "
+                 "simulate --plant ground --config)",
+                 ["controller", "target (issue 9)", "verdict", "point", "measured there", "config"], rows)
 
 
 def hip_roll_note(cfg) -> str:

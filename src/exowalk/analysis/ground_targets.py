@@ -187,7 +187,7 @@ def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
         In the order of the controllers' first rows, then of ``TARGET_NAMES``: ``controller``,
         ``target``, ``met`` (True when some point meets it; None when no point was judged),
         ``point`` (its text, or the closest point's), ``value`` (what was measured there),
-        ``points`` (how many points were judged).
+        ``points`` (how many points were judged), ``row`` (that row's own ``point`` label).
     """
     rows = [r for r in rows if _on_grid(r)]
     drive, heel = (HIP_ROLL in show or _varies(rows, HIP_ROLL)), (HEEL in show or _varies(rows, HEEL))
@@ -210,7 +210,8 @@ def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
                 best = min(judged, key=lambda r: (bool(r["fell"]) and target != "no_fall", _score(r, target),
                                                   *_least(r)))
             out.append({"controller": name, "target": target, "met": bool(ok), "point": point_text(best, drive, heel),
-                        "value": _value(best, target), "points": len(judged)})
+                        "value": _value(best, target), "points": len(judged),
+                        "row": best.get("point")})
     return out
 
 

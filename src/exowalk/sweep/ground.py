@@ -32,7 +32,8 @@ Files (``folder``):
   than ``no_fall`` counts as met only on a walk that did not fall: a shorter walk proves nothing
   about 50 s);
 - ``what_it_takes.csv``: :func:`~exowalk.analysis.ground_targets.what_it_takes` of those rows
-  (the grid points only).
+  (the grid points only), with ``config``: ``takes/<controller>_<target>.toml``, the named
+  point's whole configuration (``exowalk simulate --plant ground --config`` walks it again).
 """
 
 from __future__ import annotations
@@ -70,7 +71,8 @@ REPORT_HEEL_LIFT = (0.0, 0.05)
 RULE_POINTS = ({"controller": "arc", LOAD: 0.5}, {"controller": "arc", LOAD: 0.25})
 CSV_NAME = "ground_sweep.csv"
 TAKES_NAME = "what_it_takes.csv"
-TAKES_COLUMNS = ("controller", "target", "met", "point", "value", "points")
+TAKES_COLUMNS = ("controller", "target", "met", "point", "value", "points", "config")
+TAKES_DIR = "takes"  # the configuration of each point what_it_takes.csv names, as TOML
 
 
 def grid(shares=SHARES, steps=STEPS, hip_roll_limits=None, heel_lifts=None) -> list[dict]:
@@ -256,8 +258,29 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     Path(folder).mkdir(parents=True, exist_ok=True)
     pd.DataFrame(rows).to_csv(Path(folder) / CSV_NAME, index=False, float_format="%.6g")
     takes = what_it_takes([r for r in rows if r.get("status") == "ok"], show=axes)
+    configs = {job["params"]["label"]: job["config"] for job in jobs}
+    for t in takes:
+        t["config"] = _write_point(Path(folder), t, configs.get(t.get("row")))
     pd.DataFrame(takes, columns=list(TAKES_COLUMNS)).to_csv(Path(folder) / TAKES_NAME, index=False)
     return rows
+
+
+def _write_point(folder: Path, take: dict, data: dict | None) -> str:
+    """``takes/<controller>_<target>.toml``: the configuration of the point ``take`` names (the
+    one that meets the target, or the closest), to walk it again; returns the path relative to
+    ``folder`` ("" when there is no point)."""
+    from exowalk.config import config_from_dict, config_to_toml
+
+    if data is None:
+        return ""
+    rel = Path(TAKES_DIR) / f"{take['controller']}_{take['target']}.toml"
+    (folder / TAKES_DIR).mkdir(exist_ok=True)
+    verdict = "meets" if take["met"] else "comes closest to (not met)"
+    head = (f"# {take['point']}: {verdict} {take['target']} ({take['value']}), exowalk ground-sweep\n"
+            f"# from the sweep's folder: exowalk simulate --plant ground --controller {take['controller']} "
+            f"--config {rel.as_posix()} --out DIR\n")
+    (folder / rel).write_text(head + config_to_toml(config_from_dict(data)))
+    return str(rel)
 
 
 def judge_rows(rows: list[dict]) -> None:
