@@ -57,7 +57,8 @@ def test_judge_rows_pairs_with_pd_and_a_fall_meets_nothing_else():
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from([0.0, 0.3, 0.5, 0.7]), st.sampled_from([0.4, 0.5, 0.66]),
-                          st.booleans(), st.floats(0.0, 0.05)), min_size=1, max_size=12))
+                          st.booleans(), st.floats(0.0, 0.05)), min_size=1, max_size=12,
+                unique_by=lambda p: (p[0], p[1])))  # a point walked twice is two seeds (merge_seeds)
 def test_what_it_takes_is_the_least_point_that_meets(points):
     rows = [_row(s, L, "arc", fell=f, lim=lim) for s, L, f, lim in points]
     judge_rows(rows)
@@ -161,7 +162,8 @@ def test_ground_sweep_command_end_to_end(tmp_path):
                                          (["--controllers", "nope"], "--controllers"),
                                          (["--hip-roll-torque", "0"], "--hip-roll-torque"),
                                          (["--hip-roll-torque", "2y"], "--hip-roll-torque"),
-                                         (["--heel-lift", "0.5"], "--heel-lift")])
+                                         (["--heel-lift", "0.5"], "--heel-lift"),
+                                         (["--seeds", "0,x"], "--seeds"), (["--seeds", "0", "--seed", "1"], "--seeds")])
 def test_ground_sweep_bad_arguments_are_one_line_exit_2(tmp_path, args, field):
     r = subprocess.run([sys.executable, "-m", "exowalk", "ground-sweep", "--out", str(tmp_path / "x"), *args],
                        capture_output=True, text=True)
@@ -201,3 +203,30 @@ def test_hip_roll_torques_read_as_newtons_or_as_multiples_of_the_drive():
     base = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
     assert _hip_rolls("1x, 1.5X,92.6", cfg) == (base, 1.5 * base, 92.6)
     assert _hip_rolls(None, cfg) is None
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 0.3), st.floats(0.0, 0.05), st.booleans()), min_size=2, max_size=5))
+def test_on_several_seeds_a_point_meets_a_target_only_on_every_seed(walks):
+    """The worst seed decides: the largest crutch load and at-limit share, a fall if any fell."""
+    from exowalk.analysis.ground_targets import merge_seeds
+
+    rows = [{**_row(0.0, 0.4, "arc", fell=f, cm=cm, lim=lim), "seed": k} for k, (cm, lim, f) in enumerate(walks)]
+    judge_rows(rows)
+    (m,) = merge_seeds(rows)
+    assert m["seeds"] == len(walks) and m["fell"] is any(f for _, _, f in walks)
+    assert m["crutch_load_mean_bw"] == max(cm for cm, _, _ in walks)
+    assert m["at_limit_share"] == max(lim for _, lim, _ in walks)
+    for t in ("no_fall", "crutch_load", "at_limit"):
+        assert m["met_" + t] is all(r["met_" + t] for r in rows)
+    res = {r["target"]: r for r in what_it_takes(rows)}["crutch_load"]
+    assert res["met"] is m["met_crutch_load"] and res["points"] == 1
+    assert res["value"].endswith(f"(worst of {len(walks)} seeds)")
+
+
+def test_judge_rows_pairs_each_seed_with_pds_walk_on_that_seed():
+    rows = [{**_row(0.0, 0.66, "pd", rmse=9.0), "seed": 0}, {**_row(0.0, 0.66, "pd", rmse=3.0), "seed": 1},
+            {**_row(0.0, 0.66, "arc", rmse=2.0), "seed": 0}, {**_row(0.0, 0.66, "arc", rmse=2.0), "seed": 1}]
+    judge_rows(rows)
+    assert rows[2]["pitch_vs_pd"] == pytest.approx(2 / 9) and rows[3]["pitch_vs_pd"] == pytest.approx(2 / 3)
+    assert rows[2]["met_vs_pd"] is True and rows[3]["met_vs_pd"] is False

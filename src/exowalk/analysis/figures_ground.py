@@ -33,6 +33,7 @@ from exowalk.analysis.ground_targets import (
     TARGET_TEXT,
     TARGETS,
     judge,
+    merge_seeds,
     peak_speed,
     pitch_rmse,
 )
@@ -217,8 +218,11 @@ def sweep_table(csv: str | Path) -> Table:
     import pandas as pd
 
     df = pd.read_csv(csv, keep_default_na=False, na_values=[""])
+    seeded = "seed" in df and df["seed"].nunique() > 1
     rows = []
     for r in df.to_dict("records"):
+        if seeded:
+            r["controller"] = f"{r['controller']} (seed {int(r['seed'])})"
         if r["status"] != "ok":
             rows.append([r["point"], r["controller"], f"error: {r['error']}", *["-"] * 7])
             continue
@@ -256,6 +260,8 @@ def sweep_figure(csv: str | Path, png: str | Path) -> Path:
     if "grid" in df:
         df = df[df["grid"].astype(str) == "True"]
     df = df[df["status"] == "ok"]
+    df = pd.DataFrame(merge_seeds(df.to_dict("records")))  # several seeds: the worst per cell
+
     def axis(col):
         v = df[col] if col in df else pd.Series(np.nan, index=df.index)
         vals = sorted(set(v.dropna()))

@@ -162,10 +162,45 @@ def _varies(rows: list[dict], key: str) -> bool:
     return len({v for v in (_num(r, key) for r in rows) if not math.isnan(v)}) > 1
 
 
+_WORST_MAX = ("crutch_load_mean_bw", "crutch_load_peak_bw", "at_limit_share", "peak_speed_rad_s", "pitch_vs_pd")
+
+
+def merge_seeds(rows: list[dict]) -> list[dict]:
+    """One row per (controller, point): where a sweep walked a point on several seeds of D_d,
+    the worst seed's numbers (the largest crutch load, at-limit share, peak speed and ratio to
+    PD, the smallest CoP inside share, a fall if any seed fell, at the earliest time) and a target
+    met only where every seed met it (False if any seed missed it, else None if any was not
+    judged); ``seeds`` says how many walks the row stands for. Rows of one walk pass through."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["controller"], r["point"]), []).append(r)
+    out = []
+    for group in groups.values():
+        if len(group) == 1:
+            out.append({**group[0], "seeds": 1})
+            continue
+        m = dict(group[0], seeds=len(group))
+        for key in _WORST_MAX:
+            vals = [_num(r, key) for r in group]
+            m[key] = math.nan if any(math.isnan(v) for v in vals) else max(vals)
+        cops = [_num(r, "cop_inside_share") for r in group]
+        m["cop_inside_share"] = math.nan if any(math.isnan(v) for v in cops) else min(cops)
+        fell = [r for r in group if str(r["fell"]) == "True"]
+        m["fell"] = bool(fell)
+        m["fall_time_s"] = min(float(r["fall_time_s"]) for r in fell) if fell else None
+        for t in TARGET_NAMES:
+            v = [_met(r, t) for r in group]
+            m["met_" + t] = False if False in v else (None if None in v else True)
+        out.append(m)
+    return out
+
+
 def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
     """For each controller and target, the least point of a ground sweep that meets it.
 
-    Least: the smallest constant crutch weight support share, then the weakest hip roll drive,
+    Rows of the same point and controller on several seeds count as one, the worst seed's
+    (:func:`merge_seeds`). Least: the smallest constant crutch weight support share, then the
+    weakest hip roll drive,
     then the least heel lift (each where the rows differ in it), then the longest stride (module
     docstring). Where no point
     meets a target, the closest point (a walk that lasted, if any).
@@ -189,7 +224,7 @@ def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
         ``point`` (its text, or the closest point's), ``value`` (what was measured there),
         ``points`` (how many points were judged), ``row`` (that row's own ``point`` label).
     """
-    rows = [r for r in rows if _on_grid(r)]
+    rows = merge_seeds([r for r in rows if _on_grid(r)])
     drive, heel = (HIP_ROLL in show or _varies(rows, HIP_ROLL)), (HEEL in show or _varies(rows, HEEL))
     out = []
     names = list(dict.fromkeys(r["controller"] for r in rows))
@@ -210,10 +245,12 @@ def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
                 best = min(judged, key=lambda r: (bool(r["fell"]) and target != "no_fall", _score(r, target),
                                                   *_least(r)))
             out.append({"controller": name, "target": target, "met": bool(ok), "point": point_text(best, drive, heel),
-                        "value": _value(best, target), "points": len(judged),
+                        "value": _value(best, target) + (f" (worst of {best['seeds']} seeds)"
+                                                         if best["seeds"] > 1 else ""),
+                        "points": len(judged),
                         "row": best.get("point")})
     return out
 
 
-__all__ = ["HEEL", "HIP_ROLL", "PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "judge", "peak_speed", "pitch_rmse",
-           "what_it_takes"]
+__all__ = ["HEEL", "HIP_ROLL", "PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "judge", "merge_seeds", "peak_speed",
+           "pitch_rmse", "what_it_takes"]

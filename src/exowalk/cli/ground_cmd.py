@@ -66,6 +66,18 @@ def _hip_rolls(text: str | None, cfg) -> tuple[float, ...] | None:
     return tuple(out)
 
 
+def _seed_list(text: str, seed: int | None) -> tuple[int, ...]:
+    if seed is not None:
+        raise ExowalkError("--seeds", "give --seed or --seeds, not both")
+    try:
+        vals = tuple(dict.fromkeys(int(v) for v in text.split(",") if v.strip()))
+    except ValueError:
+        raise ExowalkError("--seeds", f"must be comma-separated whole numbers, got {text!r}") from None
+    if not vals or any(v < 0 for v in vals):
+        raise ExowalkError("--seeds", f"must be one or more seeds >= 0, got {text!r}")
+    return vals
+
+
 @app.command("ground-sweep")
 def ground_sweep_cmd(
     out: OutOpt,
@@ -81,6 +93,9 @@ def ground_sweep_cmd(
     controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated names.")] = "pd,arc",
     duration: DurationOpt = None,
     seed: SeedOpt = None,
+    seeds: Annotated[Optional[str], typer.Option(
+        "--seeds", help="Walk every point on each of these seeds of D_d, e.g. 0,1,2: a target is met only "
+        "on every seed (default: one walk, --seed).")] = None,
     workers: Annotated[Optional[int], typer.Option(
         "--workers", help="Worker processes (default: the CPU count).")] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write ground_sweep.png.")] = True,
@@ -101,12 +116,13 @@ def ground_sweep_cmd(
     steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
     hip_rolls = _hip_rolls(hip_roll_torque, cfg)
     heels = None if heel_lift is None else _floats(heel_lift, (), "--heel-lift", 0.0, 0.2)
+    seed_list = None if seeds is None else _seed_list(seeds, seed)
     names_ = parse_controllers(controllers)
     check_backend("process", workers)
     folder = out_dir(out)
     rows = gs.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,
                                workers=workers, echo=typer.echo, hip_roll_limits=hip_rolls,
-                               heel_lifts=heels)
+                               heel_lifts=heels, seeds=seed_list)
     table = Table(title="What the walk on the ground takes (least support, then the weakest hip roll drive, "
                   "the least heel lift, the longest step)")
     for col in ("controller", "target", "met", "at", "value"):

@@ -79,8 +79,9 @@ def grid(shares=SHARES, steps=STEPS, hip_roll_limits=None, heel_lifts=None) -> l
     """The grid's points, each ``{SHARE: s, STEP: L}`` (and ``HIP_ROLL: tau`` with
     ``hip_roll_limits``, ``HEEL: H`` with ``heel_lifts``); the support varies fastest, the heel
     lift slowest."""
-    drives = [None] if hip_roll_limits is None else [float(v) for v in hip_roll_limits]
-    heels = [None] if heel_lifts is None else [float(v) for v in heel_lifts]
+    drives = [None] if hip_roll_limits is None else list(dict.fromkeys(float(v) for v in hip_roll_limits))
+    heels = [None] if heel_lifts is None else list(dict.fromkeys(float(v) for v in heel_lifts))
+    shares, steps = dict.fromkeys(float(v) for v in shares), dict.fromkeys(float(v) for v in steps)  # once each
     return [{SHARE: float(s), STEP: float(L), **({} if hr is None else {HIP_ROLL: hr}),
              **({} if hl is None else {HEEL: hl})}
             for hl in heels for hr in drives for L in steps for s in shares]
@@ -170,7 +171,8 @@ def _row(res: dict, point: dict) -> dict:
 
 def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, steps=STEPS,
                      extra_points=(), duration=None, seed=None, backend="process",
-                     workers=None, echo=print, hip_roll_limits=None, heel_lifts=None) -> list[dict]:
+                     workers=None, echo=print, hip_roll_limits=None, heel_lifts=None,
+                     seeds=None) -> list[dict]:
     """What the walk on the ground takes: each controller at every point of a crutch weight
     support x stride grid, issue 9's targets judged per walk (``exowalk ground-sweep``).
 
@@ -198,6 +200,10 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
         Seconds per walk (default ``cfg.gait.duration``).
     seed : int, optional
         Seed of D_d (default ``cfg.plant.seed``).
+    seeds : sequence of int, optional
+        Walk every point once per seed of D_d instead (rows say their ``seed``); a point then
+        meets a target only on every seed, and what_it_takes.csv gives the worst seed's value
+        (:func:`~exowalk.analysis.ground_targets.what_it_takes`).
     backend : {"process", "serial", "ray"}, default "process"
         Where the jobs run (:func:`exowalk.sweep.runner.run_jobs`).
     workers : int, optional
@@ -238,19 +244,23 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
         label = point_text(full, drive, heel) + (f", load_at_fall {full[LOAD]:g}" if full[LOAD] != base_load else "")
         data = point_data(base, p)
         for name in names:
-            n = len(jobs)
-            jobs.append({"job": n, "params": {"label": label}, "controller": name, "config": data,
-                         "duration": duration, "seed": seed})
-            where[n] = {**full, "grid": on_grid}
+            for sd in (seed,) if seeds is None else seeds:
+                n = len(jobs)
+                jobs.append({"job": n, "params": {"label": label}, "controller": name, "config": data,
+                             "duration": duration, "seed": sd})
+                where[n] = {**full, "grid": on_grid}
     rows: list[dict] = [{}] * len(jobs)
     for res in run_jobs(jobs, backend=backend, workers=workers, job_fn=_job):
         res["duration"] = duration if duration is not None else base_cfg.gait.duration
         row = _row(res, where[res["job"]])
+        sd = jobs[res["job"]]["seed"]
+        row["seed"] = int(base_cfg.plant.seed if sd is None else sd)
         rows[res["job"]] = row
+        who = f"{row['controller']}, {row['point']}" + ("" if seeds is None else f", seed {row['seed']}")
         if row["status"] != "ok":
-            echo(f"ground sweep {row['controller']}, {row['point']}: error: {row['error']}")
+            echo(f"ground sweep {who}: error: {row['error']}")
         else:
-            echo(f"ground sweep {row['controller']}, {row['point']}: "
+            echo(f"ground sweep {who}: "
                  + ("no fall" if not row["fell"] else f"fell at {row['fall_time_s']:.2f} s")
                  + f", crutch load mean {100 * row['crutch_load_mean_bw']:.1f} %, at the limit "
                  f"{100 * row['at_limit_share']:.2f} % of ticks")
@@ -285,15 +295,15 @@ def _write_point(folder: Path, take: dict, data: dict | None) -> str:
 
 def judge_rows(rows: list[dict]) -> None:
     """Fill ``pitch_vs_pd`` and ``met_<target>`` of each ok row (in place), pairing each walk
-    with PD's at the same point."""
+    with PD's at the same point (and seed, where the rows have one)."""
     ok = [r for r in rows if r.get("status") == "ok"]
-    pd_at = {r["point"]: r for r in ok if r["controller"] == "pd"}
+    pd_at = {(r["point"], r.get("seed")): r for r in ok if r["controller"] == "pd"}
     for r in ok:
         g = {"fell": r["fell"], "crutch_load_mean_bw": r["crutch_load_mean_bw"],
              "crutch_load_peak_bw": r["crutch_load_peak_bw"], "cop_inside_share": r["cop_inside_share"],
              "at_limit_share": r["at_limit_share"], "speed_limit_rad_s": r["speed_limit_rad_s"],
              "peak_speed_rad_s": {r["peak_speed_joint"]: r["peak_speed_rad_s"]} if r["peak_speed_joint"] else {}}
-        p = pd_at.get(r["point"])
+        p = pd_at.get((r["point"], r.get("seed")))
         verdict = judge({"ground": g}, None)
         if p is not None and r["controller"] != "pd" and not r["fell"] and not p["fell"]:
             r["pitch_vs_pd"] = r["pitch_rmse_deg"] / p["pitch_rmse_deg"]
