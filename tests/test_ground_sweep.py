@@ -230,3 +230,20 @@ def test_judge_rows_pairs_each_seed_with_pds_walk_on_that_seed():
     judge_rows(rows)
     assert rows[2]["pitch_vs_pd"] == pytest.approx(2 / 9) and rows[3]["pitch_vs_pd"] == pytest.approx(2 / 3)
     assert rows[2]["met_vs_pd"] is True and rows[3]["met_vs_pd"] is False
+
+
+def test_the_reports_notes_name_what_no_point_met_and_the_least_crutch_load(tmp_path):
+    from exowalk.analysis.figures_ground import takes_notes
+    from exowalk.sweep.ground import TAKES_COLUMNS
+
+    rows = [_row(0.0, 0.4, "pd", cm=0.7), _row(0.3, 0.4, "pd", cm=0.55), _row(0.6, 0.4, "pd", fell=True, cm=0.2),
+            _row(0.0, 0.4, "arc", rmse=0.2), _row(0.3, 0.4, "arc", lim=0.5, rmse=0.2)]
+    for r in rows:
+        r["grid"] = True
+    judge_rows(rows)
+    pd.DataFrame(rows).to_csv(tmp_path / "s.csv", index=False)
+    pd.DataFrame(what_it_takes(rows), columns=list(TAKES_COLUMNS)).to_csv(tmp_path / "t.csv", index=False)
+    pd_note, arc_note = takes_notes(tmp_path / "t.csv", tmp_path / "s.csv")
+    assert pd_note.startswith("At no point of the sweep does pd meet: crutch load")
+    assert "at least 55.0 % of the weight" in pd_note  # the fall's 20 % does not count
+    assert arc_note.endswith("all of them at once at 0.0 0.4.")  # the row's own point label

@@ -330,6 +330,40 @@ def takes_table(csv: str | Path) -> Table:
                  ["controller", "target (issue 9)", "verdict", "point", "measured there", "config"], rows)
 
 
+def takes_notes(takes_csv: str | Path, sweep_csv: str | Path) -> list[str]:
+    """Sentences on what the sweep found: per controller, the targets no point met (for the crutch
+    load with the least mean crutch load of its walks that lasted: the share of the weight the
+    crutch spring carried because the stance joints gave way), or whether one point meets them all."""
+    import pandas as pd
+
+    takes = pd.read_csv(takes_csv, keep_default_na=False, na_values=[""])
+    sweep = pd.read_csv(sweep_csv, keep_default_na=False, na_values=[""])
+    if "grid" in sweep:
+        sweep = sweep[sweep["grid"].astype(str) == "True"]
+    sweep = sweep[sweep["status"] == "ok"]
+    merged = merge_seeds(sweep.to_dict("records"))
+    out = []
+    for name in dict.fromkeys(takes["controller"]):
+        mine = takes[takes["controller"] == name]
+        missed = list(mine.loc[mine["met"].astype(str) == "False", "target"])
+        if not missed:
+            judged = list(mine.loc[mine["met"].astype(str) == "True", "target"])
+            whole = [r["point"] for r in merged if r["controller"] == name
+                     and all(r["met_" + t] is True for t in judged)]
+            out.append(f"{name} meets every target at some point of the sweep; "
+                       + (f"all of them at once at {whole[0]}." if whole else
+                          "no point meets all of them at once (the table of what it takes names each one's)."))
+            continue
+        text = f"At no point of the sweep does {name} meet: {'; '.join(TARGET_TEXT.get(t, t) for t in missed)}"
+        lasted = sweep[(sweep["controller"] == name) & (sweep["fell"].astype(str) == "False")]
+        if "crutch_load" in missed and len(lasted):
+            text += (f". On every walk of it that lasted the crutches carried at least "
+                     f"{100 * float(lasted['crutch_load_mean_bw'].min()):.1f} % of the weight on average "
+                     f"(the constant support included)")
+        out.append(text + ".")
+    return out
+
+
 def hip_roll_note(cfg) -> str:
     """One sentence: the hip roll torque quiet single support needs, against the drive's limit
     (:func:`~exowalk.planning.drive_limits.static_hip_roll`)."""
@@ -387,6 +421,7 @@ def ground_sections(runs: dict[str, str | Path], report_dir: str | Path,
         takes = Path(sweep_csv).with_name("what_it_takes.csv")
         if takes.is_file():
             tables.append(takes_table(takes))
+            text += takes_notes(takes, sweep_csv)
         tables.append(sweep_table(sweep_csv))
         png = sweep_figure(sweep_csv, Path(sweep_csv).with_name("ground_sweep.png"))
         figs.append(Figure(os.path.relpath(png, rel), "What it takes, per controller and measure: the walks of "

@@ -27,7 +27,8 @@ Files (``folder``):
   ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``,
   ``speed_limit_rad_s``, ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD
   at the same point when neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the
-  planner's inverse dynamics, the support share included), ``torque_limit_nm``, then
+  planner's inverse dynamics, the support share included), ``torque_limit_nm``, ``seed`` (of
+  D_d), then
   ``met_<target>`` for the targets of :mod:`exowalk.analysis.ground_targets` (a target other
   than ``no_fall`` counts as met only on a walk that did not fall: a shorter walk proves nothing
   about 50 s);
