@@ -170,14 +170,15 @@ def merge_seeds(rows: list[dict]) -> list[dict]:
     the worst seed's numbers (the largest crutch load, at-limit share, peak speed and ratio to
     PD, the smallest CoP inside share, a fall if any seed fell, at the earliest time) and a target
     met only where every seed met it (False if any seed missed it, else None if any was not
-    judged); ``seeds`` says how many walks the row stands for. Rows of one walk pass through."""
+    judged); ``seeds`` says how many walks the row stands for. Rows of one walk pass through
+    (their verdicts as True / False / None)."""
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         groups.setdefault((r["controller"], r["point"]), []).append(r)
     out = []
     for group in groups.values():
-        if len(group) == 1:
-            out.append({**group[0], "seeds": 1})
+        if len(group) == 1:  # the verdicts as True / False / None however they were read
+            out.append({**group[0], "seeds": 1, **{"met_" + t: _met(group[0], t) for t in TARGET_NAMES}})
             continue
         m = dict(group[0], seeds=len(group))
         for key in _WORST_MAX:
