@@ -201,10 +201,9 @@ def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
 
     Rows of the same point and controller on several seeds count as one, the worst seed's
     (:func:`merge_seeds`). Least: the smallest constant crutch weight support share, then the
-    weakest hip roll drive,
-    then the least heel lift (each where the rows differ in it), then the longest stride (module
-    docstring). Where no point
-    meets a target, the closest point (a walk that lasted, if any).
+    weakest hip roll drive, then the least heel lift (each where the rows differ in it), then the
+    longest stride (module docstring). Where no point meets a target, the closest point (a walk
+    that lasted, if any).
 
     Parameters
     ----------
