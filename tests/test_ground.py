@@ -284,6 +284,21 @@ def test_ground_metrics_on_known_columns():
                        fall_time_s=float("nan"), fall_reason="", crutch={})
     assert g["crutch_load_mean_bw"] == pytest.approx(0.1 + 0.2 / n)
     assert g["crutch_load_peak_bw"] == pytest.approx(0.3)
+    assert g["crutch_moment_rms_nm"] == 0.0 and g["crutch_load_with_moment_mean_bw"] is None  # no lever given
+    # a roll moment of 0.05 W L (and a pitch one of 0.05 W L on half the ticks) at the shoulders' lever L
+    L = 0.5
+    cols["support_mx"][:] = 0.05 * W * L
+    cols["support_my"][:500] = 0.05 * W * L
+    mb = (tm, np.full(len(tm), 0.01), np.full(len(tm), 0.1))
+    g2 = ground_metrics(t, cols, tau, JOINTS, support=support, mbzmp=mb, weight_n=W, foot=(0.275, 0.125),
+                        torque_limit=np.full(6, 61.7), fell=False,
+                        fall_time_s=float("nan"), fall_reason="", crutch={"lever_m": L})
+    m = np.where(t < 0.5, np.hypot(0.05, 0.05), 0.05) * W * L
+    assert g2["crutch_moment_rms_nm"] == pytest.approx(np.sqrt(np.mean(m ** 2)))
+    assert g2["crutch_moment_peak_nm"] == pytest.approx(m.max())
+    assert g2["crutch_load_with_moment_mean_bw"] == pytest.approx(g["crutch_load_mean_bw"] + np.mean(m) / L / W)
+    assert g2["crutch_load_with_moment_peak_bw"] == pytest.approx(0.3 + np.hypot(0.05, 0.05))
+    assert g2["crutch_load_mean_bw"] == g["crutch_load_mean_bw"]  # the target's measure is unchanged
     assert g["cop_inside_share"] == pytest.approx(400 / 500)
     assert g["cop_outside_other_loaded_share"] == pytest.approx(60 / 500)
     # the walk's own single support: ticks 60..999 (the right foot unloaded); 40 of them off the sole

@@ -234,16 +234,22 @@ def test_judge_rows_pairs_each_seed_with_pds_walk_on_that_seed():
 
 def test_the_reports_notes_name_what_no_point_met_and_the_least_crutch_load(tmp_path):
     from exowalk.analysis.figures_ground import takes_notes
+    from exowalk.analysis.ground_targets import point_text
     from exowalk.sweep.ground import TAKES_COLUMNS
 
     rows = [_row(0.0, 0.4, "pd", cm=0.7), _row(0.3, 0.4, "pd", cm=0.55), _row(0.6, 0.4, "pd", fell=True, cm=0.2),
             _row(0.0, 0.4, "arc", rmse=0.2), _row(0.3, 0.4, "arc", lim=0.5, rmse=0.2)]
     for r in rows:
         r["grid"] = True
+        r.update(crutch_moment_rms_nm=40.0, crutch_load_with_moment_mean_bw=0.2, crutch_load_with_moment_peak_bw=0.5,
+                 point=point_text(r))  # the sweep's own labels
     judge_rows(rows)
     pd.DataFrame(rows).to_csv(tmp_path / "s.csv", index=False)
     pd.DataFrame(what_it_takes(rows), columns=list(TAKES_COLUMNS)).to_csv(tmp_path / "t.csv", index=False)
     pd_note, arc_note = takes_notes(tmp_path / "t.csv", tmp_path / "s.csv")
     assert pd_note.startswith("At no point of the sweep does pd meet: crutch load")
     assert "at least 55.0 % of the weight" in pd_note  # the fall's 20 % does not count
-    assert arc_note.endswith("all of them at once at 0.0 0.4.")  # the row's own point label
+    assert "all of them at once at support 0 %, L_S 0.4 m." in arc_note
+    # where the crutch load is met, the same walk with the spring's moment counted as shoulder force
+    assert arc_note.endswith("(40 N m RMS) as the force at the shoulders that makes it gives 20.0 % / 50.0 %: "
+                             "not met by that stricter measure.")

@@ -173,6 +173,14 @@ def target_rows(runs: dict[str, Path]) -> list[list[object]]:
                      f"({verdict(verdicts[n]['crutch_load'])})")
     rows.append(["crutch load mean <= 10 %, peak <= 25 % of W", *cells])
     cells = []
+    for m in ms.values():
+        g = m["ground"]
+        wm, wp, mr = (g.get(k) for k in ("crutch_load_with_moment_mean_bw", "crutch_load_with_moment_peak_bw",
+                                         "crutch_moment_rms_nm"))
+        cells.append("-" if wm is None else f"{_fmt_share(wm)} / {_fmt_share(wp)} (moment {mr:.1f} N m RMS)")
+    rows.append(["(not a target) crutch load with the spring's roll and pitch moment counted as the force "
+                 "at the shoulders, mean / peak", *cells])
+    cells = []
     for n, m in ms.items():
         g = m["ground"]
         o = g.get("cop_outside_other_loaded_share")
@@ -330,6 +338,26 @@ def takes_table(csv: str | Path) -> Table:
                  ["controller", "target (issue 9)", "verdict", "point", "measured there", "config"], rows)
 
 
+def _moment_note(mine, merged: list[dict], name: str) -> str:
+    """Where the crutch load is met: the same walk with the spring's moment counted as force."""
+    hit = mine[(mine["target"] == "crutch_load") & (mine["met"].astype(str) == "True")]
+    if not len(hit):
+        return ""
+    point = hit["point"].iloc[0]
+    rows = [r for r in merged if r["controller"] == name and r["point"] == point]
+    if not rows or rows[0].get("crutch_load_with_moment_mean_bw") is None:
+        return ""
+    r = rows[0]
+    wm, wp = float(r["crutch_load_with_moment_mean_bw"]), float(r["crutch_load_with_moment_peak_bw"])
+    if not (np.isfinite(wm) and np.isfinite(wp)):
+        return ""
+    met = wm <= TARGETS["crutch_mean"] and wp <= TARGETS["crutch_peak"]
+    return (f" Where it meets the crutch load ({point}), counting the crutch spring's roll and pitch moment "
+            f"({float(r['crutch_moment_rms_nm']):.0f} N m RMS) as the force at the shoulders that makes it "
+            f"gives {100 * wm:.1f} % / {100 * wp:.1f} %: " + ("met as well." if met else
+                                                             "not met by that stricter measure."))
+
+
 def takes_notes(takes_csv: str | Path, sweep_csv: str | Path) -> list[str]:
     """Sentences on what the sweep found: per controller, the targets no point met (for the crutch
     load with the least mean crutch load of its walks that lasted: the share of the weight the
@@ -352,7 +380,8 @@ def takes_notes(takes_csv: str | Path, sweep_csv: str | Path) -> list[str]:
                      and all(r["met_" + t] is True for t in judged)]
             out.append(f"{name} meets every target at some point of the sweep; "
                        + (f"all of them at once at {whole[0]}." if whole else
-                          "no point meets all of them at once (the table of what it takes names each one's)."))
+                          "no point meets all of them at once (the table of what it takes names each one's).")
+                       + _moment_note(mine, merged, name))
             continue
         text = f"At no point of the sweep does {name} meet: {'; '.join(TARGET_TEXT.get(t, t) for t in missed)}"
         lasted = sweep[(sweep["controller"] == name) & (sweep["fell"].astype(str) == "False")]
@@ -360,7 +389,7 @@ def takes_notes(takes_csv: str | Path, sweep_csv: str | Path) -> list[str]:
             text += (f". On every walk of it that lasted the crutches carried at least "
                      f"{100 * float(lasted['crutch_load_mean_bw'].min()):.1f} % of the weight on average "
                      f"(the constant support included)")
-        out.append(text + ".")
+        out.append(text + "." + _moment_note(mine, merged, name))
     return out
 
 

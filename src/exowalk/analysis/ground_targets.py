@@ -162,7 +162,8 @@ def _varies(rows: list[dict], key: str) -> bool:
     return len({v for v in (_num(r, key) for r in rows) if not math.isnan(v)}) > 1
 
 
-_WORST_MAX = ("crutch_load_mean_bw", "crutch_load_peak_bw", "at_limit_share", "peak_speed_rad_s", "pitch_vs_pd")
+_WORST_MAX = ("crutch_load_mean_bw", "crutch_load_peak_bw", "at_limit_share", "peak_speed_rad_s", "pitch_vs_pd",
+              "crutch_moment_rms_nm", "crutch_load_with_moment_mean_bw", "crutch_load_with_moment_peak_bw")
 
 
 def merge_seeds(rows: list[dict]) -> list[dict]:
@@ -182,6 +183,8 @@ def merge_seeds(rows: list[dict]) -> list[dict]:
             continue
         m = dict(group[0], seeds=len(group))
         for key in _WORST_MAX:
+            if key not in group[0]:
+                continue
             vals = [_num(r, key) for r in group]
             m[key] = math.nan if any(math.isnan(v) for v in vals) else max(vals)
         cops = [_num(r, "cop_inside_share") for r in group]

@@ -137,6 +137,12 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
 
     - ``crutch_load_mean_bw`` / ``crutch_load_peak_bw``: |F_support| / W (W = total weight,
       exoskeleton included), mean and peak over the ticks;
+    - ``crutch_moment_rms_nm`` / ``crutch_moment_peak_nm``: the horizontal (roll and pitch) moment
+      of the support wrench, |(M_x, M_y)|, which the crutch load leaves out; with the crutch rule's
+      lever ``crutch["lever_m"]`` = L (the shoulders above the hips, where the crutches' forces
+      enter the body) ``crutch_load_with_moment_mean_bw`` / ``_peak_bw``:
+      (|F_support| + |(M_x, M_y)| / L) / W, the moment counted as the force at the shoulders that
+      makes it (an upper bound of what the arms carry; None without a lever);
     - ``cop_inside_share``: over the plan's single support (``support = +-1``), the share of
       ticks whose CoP lies in the stance sole's rectangle (``foot`` = length, width, centred
       on the measured sole; a missing CoP counts as outside);
@@ -160,6 +166,11 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
     W = float(weight_n)
     F = np.column_stack([cols["support_fx"], cols["support_fy"], cols["support_fz"]])
     load = np.linalg.norm(F, axis=1) / W
+    moment = np.hypot(cols["support_mx"], cols["support_my"])
+    lever = (crutch or {}).get("lever_m")
+    with_moment = (load + moment / float(lever) / W) if lever else None
+    fin = np.isfinite(load) & np.isfinite(moment)
+    moment, with_moment = moment[fin], (with_moment[fin] if with_moment is not None else None)
     load = load[np.isfinite(load)]
     cop = np.column_stack([cols["cop_x"], cols["cop_y"]])
     sole = {"l": np.column_stack([cols["sole_l_x"], cols["sole_l_y"]]),
@@ -206,6 +217,12 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
     return {
         "crutch_load_mean_bw": float(load.mean()) if len(load) else None,
         "crutch_load_peak_bw": float(load.max()) if len(load) else None,
+        "crutch_moment_rms_nm": float(np.sqrt(np.mean(moment ** 2))) if len(moment) else None,
+        "crutch_moment_peak_nm": float(moment.max()) if len(moment) else None,
+        "crutch_load_with_moment_mean_bw": (float(with_moment.mean())
+                                            if with_moment is not None and len(with_moment) else None),
+        "crutch_load_with_moment_peak_bw": (float(with_moment.max())
+                                            if with_moment is not None and len(with_moment) else None),
         "fell": bool(fell),
         "fall_time_s": float(fall_time_s) if fell else None,
         "fall_reason": fall_reason if fell else None,

@@ -39,8 +39,11 @@ def ground_summary(m: dict) -> str:
         cop += f" ({100 * g['cop_outside_other_loaded_share']:.1f} % outside while the other foot is loaded too)"
     if g.get("cop_margin_share") is not None:
         cop += f", >= 5 mm inside the loaded sole {100 * g['cop_margin_share']:.2f} % of the walk's own single support"
+    wm = g.get("crutch_load_with_moment_mean_bw")
+    moment = ("" if wm is None else f" ({100 * wm:.1f} % / {100 * g['crutch_load_with_moment_peak_bw']:.1f} % "
+              f"with its {g['crutch_moment_rms_nm']:.0f} N m RMS moment as force at the shoulders)")
     return (f"ground: {fall}; crutch load mean {100 * g['crutch_load_mean_bw']:.1f} % / peak "
-            f"{100 * g['crutch_load_peak_bw']:.1f} % of the weight; CoP inside the stance foot {cop}; "
+            f"{100 * g['crutch_load_peak_bw']:.1f} % of the weight{moment}; CoP inside the stance foot {cop}; "
             f"torque at the limit on {100 * g['at_limit_share']:.2f} % of ticks")
 
 

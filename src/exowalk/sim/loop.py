@@ -406,7 +406,7 @@ def _ground_outputs(cfg: ExowalkConfig, plant, plan, t: np.ndarray) -> tuple[dic
         "fall_time_s": float(plant.fall_time),
         "fall_reason": plant.fall_reason,
         "crutch": {"stiffness_n_per_m": plant.K, "damping_ns_per_m": plant.D, "rot_stiffness_nm_per_rad": plant.Kr,
-                   "rot_damping_nms_per_rad": plant.Dr,
+                   "rot_damping_nms_per_rad": plant.Dr, "lever_m": float(plant.gm.shoulder_height),
                    "weight_support": float(cfg.plant.ground.crutch.weight_support)},
     }
     return cols, info

@@ -23,7 +23,9 @@ Files (``folder``):
   paths, ``hip_roll_limit_nm`` (the hip roll drives' limit there), ``gait.heel_lift``, ``grid``
   (False for an extra point), ``controller``, ``status``/``error``, ``fell``,
   ``fall_time_s``, ``fall_reason``, ``duration_s``, ``crutch_load_mean_bw``,
-  ``crutch_load_peak_bw``, ``cop_inside_share``, ``cop_outside_other_loaded_share``,
+  ``crutch_load_peak_bw``, ``crutch_moment_rms_nm``, ``crutch_load_with_moment_mean_bw`` and
+  ``_peak_bw`` (:func:`~exowalk.analysis.metrics.ground_metrics`; not a target),
+  ``cop_inside_share``, ``cop_outside_other_loaded_share``,
   ``cop_margin_share``, ``at_limit_share``, ``peak_speed_rad_s`` and ``peak_speed_joint``,
   ``speed_limit_rad_s``, ``grf_peak_bw``, ``pitch_rmse_deg``, ``pitch_vs_pd`` (the ratio to PD
   at the same point when neither fell), ``plan_torque_peak_nm`` and ``plan_torque_joint`` (the
@@ -158,6 +160,9 @@ def _row(res: dict, point: dict) -> dict:
     row.update(fell=bool(g["fell"]), fall_time_s=g["fall_time_s"], fall_reason=g["fall_reason"] or "",
                duration_s=g["fall_time_s"] if g["fell"] else res.get("duration"),
                crutch_load_mean_bw=g["crutch_load_mean_bw"], crutch_load_peak_bw=g["crutch_load_peak_bw"],
+               crutch_moment_rms_nm=g.get("crutch_moment_rms_nm"),
+               crutch_load_with_moment_mean_bw=g.get("crutch_load_with_moment_mean_bw"),
+               crutch_load_with_moment_peak_bw=g.get("crutch_load_with_moment_peak_bw"),
                cop_inside_share=g["cop_inside_share"],
                cop_outside_other_loaded_share=g.get("cop_outside_other_loaded_share"),
                cop_margin_share=g.get("cop_margin_share"),
