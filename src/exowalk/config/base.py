@@ -227,6 +227,23 @@ def field_range(model: type[BaseModel], name: str) -> str | None:
     return str(ranges[name]) if name in ranges else None
 
 
+#: per model class, the fields whose default factory configures some keys (``gait.initial_step``),
+#: with those keys as plain data: built once per class, not on every validation
+_CONFIGURED: dict[type, dict[str, dict[str, Any]]] = {}
+
+
+def _configured_defaults(cls: type[BaseModel]) -> dict[str, dict[str, Any]]:
+    found = _CONFIGURED.get(cls)
+    if found is None:
+        found = {}
+        for name, info in cls.model_fields.items():
+            default = info.default_factory() if info.default_factory is not None else None  # type: ignore[call-arg]
+            if isinstance(default, BaseModel) and default.model_fields_set:
+                found[name] = default.model_dump(include=set(default.model_fields_set))
+        _CONFIGURED[cls] = found
+    return found
+
+
 class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
 
@@ -264,15 +281,11 @@ class StrictModel(BaseModel):
         if not isinstance(data, dict):
             return data
         out = data
-        for name, info in cls.model_fields.items():
+        for name, configured in _configured_defaults(cls).items():
             given = data.get(name)
-            factory = info.default_factory
-            if factory is None or not isinstance(given, dict):
+            if not isinstance(given, dict):
                 continue
-            default = factory()  # type: ignore[call-arg]
-            if not isinstance(default, BaseModel):
-                continue
-            kept = {k: getattr(default, k) for k in default.model_fields_set if k not in given}
+            kept = {k: v for k, v in configured.items() if k not in given}
             if kept:
                 out = dict(out) if out is data else out
                 out[name] = {**kept, **given}
