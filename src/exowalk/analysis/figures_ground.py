@@ -396,13 +396,13 @@ def takes_notes(takes_csv: str | Path, sweep_csv: str | Path) -> list[str]:
 def hip_roll_note(cfg) -> str:
     """One sentence: the hip roll torque quiet single support needs, against the drive's limit
     (:func:`~exowalk.planning.drive_limits.static_hip_roll`)."""
-    from exowalk.model.drive import drive_params
     from exowalk.planning.drive_limits import static_hip_roll, walking_model_for
+    from exowalk.sweep.ground import hip_roll_limit
 
     wm = walking_model_for(cfg)
     if wm is None:
         return ""
-    lim = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+    lim = hip_roll_limit(cfg)
     b = static_hip_roll(wm, lim)
     return (f"Why the drives need the crutches: standing still on one leg, with the pelvis upright and the legs under "
             f"the hips, the stance hip roll holds everything above it at {100 * b['lever_m']:.0f} cm, "

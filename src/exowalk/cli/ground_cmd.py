@@ -42,10 +42,9 @@ def _hip_rolls(text: str | None, cfg) -> tuple[float, ...] | None:
     """``--hip-roll-torque``: N m, or multiples of the drive's hip roll limit (``1x,1.5x``)."""
     if text is None:
         return None
-    from exowalk.joints import JOINTS
-    from exowalk.model.drive import drive_params
+    from exowalk.sweep.ground import hip_roll_limit
 
-    base = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+    base = hip_roll_limit(cfg)
     name = "--hip-roll-torque"
     out = []
     for tok in (t.strip() for t in text.split(",")):

@@ -116,14 +116,13 @@ def reproduce(
     if ground and cfg.plant.user_model is None:  # the ground model is built from the built-in description
         from exowalk.analysis.figures_ground import ground_sections, hip_roll_note
         from exowalk.cli.simulate_cmd import best_arc, walk_on_ground
-        from exowalk.joints import JOINTS
-        from exowalk.model.drive import drive_params
         from exowalk.sweep.ground import (
             REPORT_HEEL_LIFT,
             REPORT_HIP_ROLL,
             REPORT_SHARES,
             REPORT_STEPS,
             RULE_POINTS,
+            hip_roll_limit,
             run_ground_sweep,
         )
 
@@ -132,7 +131,7 @@ def reproduce(
         ground_cfg = cfg if best == "arc-model" else paper_cfg
         try:
             walk_on_ground(ground_cfg, out_dir(folder / "ground"), names, duration, seed, echo=typer.echo)
-            hr0 = float(drive_params(ground_cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+            hr0 = hip_roll_limit(ground_cfg)
             hip_rolls = tuple(f * hr0 for f in REPORT_HIP_ROLL)
             typer.echo("what the walk on the ground takes: crutch weight support "
                        f"{', '.join(f'{v:g}' for v in REPORT_SHARES)} x stride "

@@ -90,6 +90,14 @@ def grid(shares=SHARES, steps=STEPS, hip_roll_limits=None, heel_lifts=None) -> l
             for hl in heels for hr in drives for L in steps for s in shares]
 
 
+def hip_roll_limit(cfg) -> float:
+    """The torque limit [N m] of the configured hip roll drive (``lhr``'s; the axis sets both)."""
+    from exowalk.joints import JOINTS
+    from exowalk.model.drive import drive_params
+
+    return float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])
+
+
 def drive_limits(data: dict) -> list[float]:
     """The six drive torque limits [N m] of the config dict ``data`` (JOINTS order)."""
     from exowalk.config import config_from_dict
@@ -224,7 +232,6 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     """
     import pandas as pd
 
-    from exowalk.joints import JOINTS
     from exowalk.sweep.grid import config_data
     from exowalk.sweep.runner import run_jobs
 
@@ -232,7 +239,7 @@ def run_ground_sweep(cfg, folder, controllers=("pd", "arc"), shares=SHARES, step
     base = config_data(base_cfg)
     base_load = float(base_cfg.plant.ground.crutch.load_at_fall)
     base_step = float(base_cfg.gait.step.L_S)
-    base_hr = drive_limits(base)[JOINTS.index("lhr")]
+    base_hr = hip_roll_limit(base_cfg)
     base_heel = float(base_cfg.gait.heel_lift)
     drive, heel = hip_roll_limits is not None, heel_lifts is not None
     axes = (HIP_ROLL,) * drive + (HEEL,) * heel
@@ -324,4 +331,4 @@ def judge_rows(rows: list[dict]) -> None:
 __all__ = ["LOAD", "REPORT_HEEL_LIFT", "REPORT_HIP_ROLL", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES",
            "STEPS", "grid",
            "judge_rows",
-           "drive_limits", "point_data", "run_ground_sweep"]
+           "drive_limits", "hip_roll_limit", "point_data", "run_ground_sweep"]
