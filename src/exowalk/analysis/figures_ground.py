@@ -32,6 +32,7 @@ from exowalk.analysis.ground_targets import (
     STEP,
     TARGET_TEXT,
     TARGETS,
+    crutch_load_met,
     judge,
     merge_seeds,
     peak_speed,
@@ -351,7 +352,7 @@ def _moment_note(mine, merged: list[dict], name: str) -> str:
     wm, wp = float(r["crutch_load_with_moment_mean_bw"]), float(r["crutch_load_with_moment_peak_bw"])
     if not (np.isfinite(wm) and np.isfinite(wp)):
         return ""
-    met = wm <= TARGETS["crutch_mean"] and wp <= TARGETS["crutch_peak"]
+    met = crutch_load_met(wm, wp)
     return (f" Where it meets the crutch load ({point}), counting the crutch spring's roll and pitch moment "
             f"({float(r['crutch_moment_rms_nm']):.0f} N m RMS) as the force at the shoulders that makes it "
             f"gives {100 * wm:.1f} % / {100 * wp:.1f} %: " + ("met as well." if met else

@@ -65,6 +65,11 @@ def peak_speed(g: dict) -> tuple[str | None, float]:
     return j, float(pk[j])
 
 
+def crutch_load_met(mean: float | None, peak: float | None) -> bool:
+    """The crutch-load target on a mean and a peak share of the weight."""
+    return mean is not None and peak is not None and mean <= TARGETS["crutch_mean"] and peak <= TARGETS["crutch_peak"]
+
+
 def judge(m: dict, pd: dict | None = None) -> dict[str, bool | None]:
     """Each target of the module docstring for the walk ``m`` (metrics.json as a dict);
     ``pd``: PD's walk at the same point, for ``vs_pd`` (None: not judged)."""
@@ -75,8 +80,7 @@ def judge(m: dict, pd: dict | None = None) -> dict[str, bool | None]:
     lim = g.get("speed_limit_rad_s")
     out: dict[str, bool | None] = {
         "no_fall": not g["fell"],
-        "crutch_load": (cm is not None and cp is not None and cm <= TARGETS["crutch_mean"]
-                        and cp <= TARGETS["crutch_peak"]),
+        "crutch_load": crutch_load_met(cm, cp),
         "cop_inside": cop is not None and cop >= TARGETS["cop_inside"],
         "at_limit": g["at_limit_share"] < TARGETS["at_limit"],
         "peak_speed": None if lim is None or math.isnan(spd) else bool(spd <= lim),
@@ -255,5 +259,5 @@ def what_it_takes(rows: list[dict], show: tuple[str, ...] = ()) -> list[dict]:
     return out
 
 
-__all__ = ["HEEL", "HIP_ROLL", "PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "judge", "merge_seeds", "peak_speed",
-           "pitch_rmse", "what_it_takes"]
+__all__ = ["HEEL", "HIP_ROLL", "PITCH", "TARGETS", "TARGET_NAMES", "TARGET_TEXT", "crutch_load_met", "judge",
+           "merge_seeds", "peak_speed", "pitch_rmse", "what_it_takes"]
