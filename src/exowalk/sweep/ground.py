@@ -329,6 +329,4 @@ def judge_rows(rows: list[dict]) -> None:
 
 
 __all__ = ["LOAD", "REPORT_HEEL_LIFT", "REPORT_HIP_ROLL", "REPORT_SHARES", "REPORT_STEPS", "RULE_POINTS", "SHARES",
-           "STEPS", "grid",
-           "judge_rows",
-           "drive_limits", "hip_roll_limit", "point_data", "run_ground_sweep"]
+           "STEPS", "drive_limits", "grid", "hip_roll_limit", "judge_rows", "point_data", "run_ground_sweep"]
