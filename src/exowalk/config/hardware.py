@@ -200,6 +200,72 @@ class SimFault(StrictModel):
     count: PositiveInt = Field(1, le=100000, description="drop_frames: frames lost; encoder_glitch: samples glitched")
 
 
+class ScriptedCommand(StrictModel):
+    """One command of a scripted session (``[[hardware.commands]]``; exowalk.hardware.commands)."""
+
+    at_s: float = Field(ge=0.0, le=3600.0, description="loop time the command is given at [s]")
+    command: Literal["start", "stop", "faster", "slower", "longer", "shorter", "estop"] = Field(
+        description="what is commanded (the vocabulary of every source)"
+    )
+
+
+class AdjustConfig(StrictModel):
+    """What ``faster``/``slower`` and ``longer``/``shorter`` change, and how far (``[hardware.adjust]``).
+
+    The walking speed and the step length are shares of the plan's. A command beyond a bound is
+    refused (logged, shown); the fastest speed is also bounded by the drives: no joint of the
+    faster gait above 90 % of its velocity limit (``hardware.safety.velocity_limit``)."""
+
+    speed_step: float = Field(0.1, gt=0.0, le=0.5, description="each faster/slower multiplies the speed by 1 +- this")
+    speed_min: float = Field(0.6, gt=0.0, le=1.0, description="slowest walking speed, a share of the plan's")
+    speed_max: float = Field(1.4, ge=1.0, le=3.0, description="fastest walking speed, a share of the plan's")
+    step_step: float = Field(0.1, gt=0.0, le=0.5, description="each longer/shorter changes the step length by this share")
+    step_min: float = Field(0.5, gt=0.0, le=1.0, description="shortest step, a share of the plan's step length")
+    step_max: float = Field(1.3, ge=1.0, le=2.0, description="longest step, a share of the plan's (the planner's reach may bound it)")
+
+    @model_validator(mode="after")
+    def _order(self) -> "AdjustConfig":
+        if self.speed_min > self.speed_max or self.step_min > self.step_max:
+            raise ValueError("speed_min/step_min must not exceed speed_max/step_max")
+        return self
+
+
+class ButtonsConfig(StrictModel):
+    """Crutch buttons wired to one drive's digital inputs (CiA-402 0x60FD), read from the process
+    image on CAN and EtherCAT (``[hardware.buttons]``)."""
+
+    enabled: bool = Field(False, description="read crutch buttons from the drive's digital inputs")
+    joint: Literal["lhp", "lkp", "rhp", "rkp", "rhr", "lhr"] = Field(
+        "lhp", description="the joint whose drive the buttons are wired to"
+    )
+    bits: dict[str, int] = Field(
+        default_factory=lambda: {"start": 16, "stop": 17, "faster": 18, "slower": 19},
+        description="command -> bit of 0x60FD (bits 16-31 are the manufacturer's inputs)",
+    )
+    debounce_ms: float = Field(20.0, ge=0.0, le=1000.0, description="a press must hold this long to count [ms]")
+
+    @field_validator("bits")
+    @classmethod
+    def _bits(cls, v: dict[str, int]) -> dict[str, int]:
+        known = ("start", "stop", "faster", "slower", "longer", "shorter", "estop")
+        for name, bit in v.items():
+            if name not in known:
+                raise ValueError(f"unknown command {name!r}; known: {', '.join(known)}")
+            if not 0 <= int(bit) <= 31:
+                raise ValueError(f"bit of {name!r} must be 0..31 (0x60FD is 32 bits), got {bit}")
+        if len(set(v.values())) != len(v):
+            raise ValueError(f"two commands share a bit: {v}")
+        return v
+
+
+class LiveConfig(StrictModel):
+    """The live view (``exowalk run --live``): Foxglove's WebSocket protocol, read-only (``[hardware.live]``)."""
+
+    host: str = Field("127.0.0.1", description="address the server binds (127.0.0.1: this machine only)")
+    port: int = Field(8765, ge=0, le=65535, description="TCP port (0: any free one)")
+    rate_hz: float = Field(50.0, gt=0.0, le=1000.0, description="messages per second of each topic [Hz]")
+
+
 class HardwareConfig(StrictModel):
     period: PositiveFloat = Field(0.001, description="loop period [s]")
     backend: Literal["sim", "mock", "canopen", "ethercat"] = Field(
@@ -238,6 +304,13 @@ class HardwareConfig(StrictModel):
     canopen: CanopenConfig = Field(default_factory=CanopenConfig)
     ethercat: EthercatConfig = Field(default_factory=EthercatConfig)
     safety: SafetyConfig = Field(default_factory=SafetyConfig)
+    commands: list[ScriptedCommand] = Field(
+        default_factory=list, description="a scripted session: the session starts standing and ends after its last "
+        "command, once standing (or at --duration)"
+    )
+    adjust: AdjustConfig = Field(default_factory=AdjustConfig)
+    buttons: ButtonsConfig = Field(default_factory=ButtonsConfig)
+    live: LiveConfig = Field(default_factory=LiveConfig)
     sim_faults: list[SimFault] = Field(
         default_factory=list, description="fault drills on the sim backend and the simulated CAN drives"
     )
