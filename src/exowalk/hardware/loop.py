@@ -110,7 +110,8 @@ class RealtimeLoop:
 
     def __init__(self, cfg: HardwareConfig, bus: JointBus, controller, trajectory: JointTrajectory,
                  out_dir: str | Path, duration: float | None = None, supervisor: Supervisor | None = None,
-                 install_signals: bool = True, estop_key: bool = False, hook=None, stops=None, clock=None):
+                 install_signals: bool = True, estop_key: bool = False, hook=None, stops=None, clock=None,
+                 telemetry=None):
         self.cfg = cfg
         self.bus = bus
         self.controller = controller
@@ -121,6 +122,7 @@ class RealtimeLoop:
         self.install_signals = install_signals
         self.estop_key = estop_key
         self.hook = hook
+        self.telemetry = telemetry  # the live view (exowalk.hardware.live): offered each logged row, never waits
         self.clock = clock or MonotonicClock()
         self.judge = getattr(bus, "judge", None)
         self.session = Session(cfg, trajectory, stops)
@@ -172,6 +174,8 @@ class RealtimeLoop:
                             capacity=cfg.log_buffer, flush=cfg.log_flush, events_path=self.out / "events.jsonl",
                             lossless=self.clock.virtual)
         self.col = Columns(self.log.index)
+        if self.telemetry is not None:
+            self.telemetry.start(self.log.columns)
         self.meas = JointState()
         self.ref = Reference()
         self.tau_cmd = np.zeros(N_JOINTS)
@@ -209,6 +213,8 @@ class RealtimeLoop:
             self.stalls.close()
         self.rt.undo()
         self.quiet.__exit__()
+        if self.telemetry is not None:
+            self.telemetry.close()
         try:
             self.bus.disable()
         finally:
@@ -333,6 +339,8 @@ class RealtimeLoop:
             row[c.dqd] = self.ref.dq
             row[c.tau_cmd] = self.tau_cmd
             row[c.tau] = self.tau
+            if self.telemetry is not None:
+                self.telemetry.offer(row)  # a copy into shared memory; drops, never blocks
             self.log.commit()
         events = self.sup.events
         if len(events) > self.n_events:
