@@ -108,7 +108,7 @@ def test_speed_change_on_the_mujoco_plant_is_back_within_20_percent_in_two_cycle
     """Issue 8's target, shortened: four cycles at the plan's speed, then two at k = 1.25 slower
     (gait-locked D, seed 0, phase memory): the second cycle after the change is within 20 % of the
     last one before it."""
-    from exowalk.cli.model_study import speed_change_rows
+    from exowalk.studies.speed_change import speed_change_rows
 
     rows = speed_change_rows(CFG, TR, "arc-phase", 0, gait_locked=True, memory="phase", after=2)
     r = [row["mean_rmse_deg"] for row in rows]

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from exowalk.analysis.metrics import of_log
 from exowalk.config import config_from_dict
 from exowalk.errors import ExowalkError
 from exowalk.sim import _kernels as K
@@ -78,5 +79,5 @@ def test_the_ground_walk_logs_the_insoles_and_they_follow_the_loaded_foot():
         loaded = f > 0.1 * W  # well above the threshold: the sensor says contact, the lag later
         idx = np.flatnonzero(loaded[:-lag - 1] & loaded[lag:-1])
         assert on[idx + lag].mean() > 0.95
-    m = log.metrics()["ground"]
+    m = of_log(log)["ground"]
     assert 0.0 <= m["swing_loaded_share"] <= 1.0 and m["contact_swing_share"] is not None

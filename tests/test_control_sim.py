@@ -44,7 +44,7 @@ def test_same_torque_in_simulation_and_stepped_by_hand(setup, design):
 
 def test_compare_writes_the_contract_files(setup, tmp_path):
     from exowalk.analysis.figures_compare import compare_sections
-    from exowalk.cli.compare_cmd import run_comparison
+    from exowalk.studies.comparison import run_comparison
 
     cfg, _ = setup
     res = run_comparison(cfg, tmp_path, ("pd", "arc-noobserver"), duration=0.6, seed=1, figures=True,

@@ -198,9 +198,9 @@ def test_a_point_that_cannot_be_planned_is_a_row_and_exit_1(tmp_path):
 
 
 def test_hip_roll_torques_read_as_newtons_or_as_multiples_of_the_drive():
-    from exowalk.cli.ground_cmd import _hip_rolls
     from exowalk.config import ExowalkConfig
     from exowalk.model.drive import drive_params
+    from exowalk.studies.sweeps import hip_rolls as _hip_rolls
 
     cfg = ExowalkConfig()
     base = float(drive_params(cfg.plant.drive).torque_limit[JOINTS.index("lhr")])

@@ -6,6 +6,7 @@ landing of planning/ankle.py removes)."""
 import numpy as np
 import pytest
 
+from exowalk.analysis.metrics import of_log
 from exowalk.config import config_from_dict
 from exowalk.control.registry import make_controller
 from exowalk.planning import plan_gait
@@ -43,7 +44,7 @@ def touchdowns(plan, log):
 @pytest.mark.slow
 def test_ideal_servo_lands_on_time_and_walks():
     plan, log = _walk({}, 20.0)
-    g = log.ground_metrics()
+    g = of_log(log)["ground"]
     assert not g["fell"], g["fall_reason"]
     td = touchdowns(plan, log)
     assert len(td) >= 6
@@ -60,7 +61,7 @@ def test_ideal_servo_on_the_contact_phase_stays_with_the_walks_rhythm():
     cfg = config_from_dict({**IDEAL, "control": {**IDEAL["control"], "phase": "contact"}})
     plan = plan_gait(cfg)
     log = simulate(cfg, make_controller("pd", cfg, plan.trajectory), plan.trajectory, duration=20.0, plan=plan)
-    assert not log.ground_metrics()["fell"]
+    assert not of_log(log)["ground"]["fell"]
     assert log.meta["phase"] == "contact" and log.meta["phase_events"] >= 6
     lead = log.signals["gait_time"] - log.t
     assert np.abs(lead).max() < 0.15 and np.ptp(lead[-5000:]) < 0.01

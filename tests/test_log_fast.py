@@ -12,8 +12,9 @@ from exowalk.config import ExowalkConfig
 from exowalk.control.registry import make_controller
 from exowalk.io.tables import format_rows, read_log, write_csv
 from exowalk.planning import plan_gait
-from exowalk.sim.log import log_frame, write_log
+from exowalk.sim.log import log_frame
 from exowalk.sim.loop import simulate
+from exowalk.studies.simulation import write_walk as write_log
 
 CFG = ExowalkConfig()
 TRAJ = plan_gait(CFG).trajectory

@@ -6,14 +6,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from exowalk.analysis.metrics import cycle_windows, mae_deg, rmse_deg, tracking_metrics
+from exowalk.analysis.metrics import cycle_windows, mae_deg, of_log, rmse_deg, tracking_metrics
 from exowalk.config import ExowalkConfig, config_from_dict
 from exowalk.control.pd import PDController
 from exowalk.errors import ExowalkError
 from exowalk.joints import JOINTS
 from exowalk.planning.trajectory import JointTrajectory, Reference
-from exowalk.sim.log import write_log
 from exowalk.sim.loop import reference_table, simulate
+from exowalk.studies.simulation import write_walk as write_log
 
 
 def synthetic(T=2.0, dt=0.001, cycles=2, start=0.5):
@@ -194,7 +194,7 @@ class _ClampingController:
 def test_torque_at_the_limit_is_counted_even_when_the_controller_clamped_it():
     cfg = config_from_dict({"plant": {"drive": {"torque_limit": [3.0] * 6}}})
     log = simulate(cfg, _ClampingController(3.0), TRAJ, duration=0.2)
-    m = log.metrics()
+    m = of_log(log)
     assert m["joints"]["lhp"]["saturated_ticks"] == 0  # the plant never had to clip
     assert m["joints"]["lhp"]["at_limit_ticks"] == len(log.t)
     assert m["joints"]["lkp"]["at_limit_ticks"] == 0 and m["at_limit_ticks"] == len(log.t)

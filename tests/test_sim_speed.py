@@ -16,6 +16,7 @@ import pickle
 import numpy as np
 import pytest
 
+from exowalk.analysis.metrics import of_log
 from exowalk.cli import main
 from exowalk.config import ExowalkConfig, config_from_dict
 from exowalk.control.registry import make_controller
@@ -190,10 +191,10 @@ def test_figure_worker_draws_what_this_process_draws(tmp_path, traj):
     from PIL import Image
 
     from exowalk.analysis.figures_tracking import FigureWorker
-    from exowalk.cli.simulate_cmd import write_outputs
+    from exowalk.studies.simulation import write_outputs
 
     log = simulate(CFG, make_controller("pd", CFG, traj), traj, duration=0.6, seed=1)
-    m = log.metrics()
+    m = of_log(log)
     (tmp_path / "w").mkdir()
     worker = FigureWorker()
     try:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from exowalk.analysis.metrics import of_log
 from exowalk.config import config_from_dict
 from exowalk.joints import JOINTS, N_JOINTS
 from exowalk.sim.plant import MujocoPlant
@@ -69,7 +70,7 @@ def test_the_healthy_default_on_the_ground_gives_his_share_within_his_strength()
     cfg = config_from_dict({"plant": {"condition": "ground"}})
     plan = plan_gait(cfg)
     log = simulate(cfg, make_controller("arc", cfg, plan.trajectory), plan.trajectory, duration=6.0, plan=plan)
-    m = log.metrics()
+    m = of_log(log)
     w = m["wearer"]
     assert w["kind"] == "healthy"
     assert set(w["peak_torque_nm"]) == set(JOINTS)
@@ -89,7 +90,7 @@ def _efforts(cfg):
 
 
 def test_the_simulate_summary_line_of_the_wearer():
-    from exowalk.cli.simulate_cmd import wearer_summary
+    from exowalk.studies.ground_walk import wearer_summary
 
     per = lambda d: dict(zip(JOINTS, d))  # noqa: E731
     m = {"wearer": {"kind": "healthy", "peak_torque_nm": per([10, 60, 10, 10, 10, 10]),

@@ -1,7 +1,9 @@
 """exowalk: DCM walking planning and adaptive repetitive control for walking exoskeletons.
 
 Data flows one way (see docs/architecture.md):
-``config -> planning -> reference -> (controller <-> plant) -> log -> analysis -> report``.
+``config -> planning -> reference -> (controller <-> plant) -> log -> analysis -> report``;
+the studies (:mod:`exowalk.studies`: the comparison, the model study, the floor, the whole
+reproduction) are built from those steps, and the ``exowalk`` command calls them.
 
 The Python API is the names of ``__all__``, one per step of that flow::
 
@@ -11,8 +13,9 @@ The Python API is the names of ``__all__``, one per step of that flow::
     plan = exowalk.plan_gait(cfg)                    # Section II, eqs. 1-13
     ctrl = exowalk.make_controller("arc", cfg, plan.trajectory)   # eqs. 26-56 (or "pd")
     log = exowalk.simulate(cfg, ctrl, plan.trajectory, duration=10.0)   # the plant of eq. 14
-    m = log.metrics()                                # MAE / RMSE per joint (Fig. 16)
+    m = exowalk.log_metrics(log)                     # MAE / RMSE per joint (Fig. 16)
     exowalk.write_log(log, "out/arc")                # log.csv + metrics.json
+    exowalk.run_comparison(cfg, "out/cmp", ("pd", "arc"))   # a study: several controllers, one plant
     rows = exowalk.run_ground_sweep(cfg, "out/takes", shares=(0.0, 0.6), steps=(0.4,))  # on the ground
     exowalk.what_it_takes(rows)                      # per target: the least crutch support that meets it
 
@@ -66,16 +69,22 @@ _LAZY: dict[str, tuple[str, str]] = {
     # simulation, comparison, metrics (Section IV)
     "simulate": ("exowalk.sim.loop", "simulate"),
     "SimLog": ("exowalk.sim.loop", "SimLog"),
-    "run_comparison": ("exowalk.cli.compare_cmd", "run_comparison"),
+    "log_metrics": ("exowalk.analysis.metrics", "of_log"),
     "tracking_metrics": ("exowalk.analysis.metrics", "tracking_metrics"),
     "mae_deg": ("exowalk.analysis.metrics", "mae_deg"),
     "rmse_deg": ("exowalk.analysis.metrics", "rmse_deg"),
+    # studies (exowalk.studies): what the commands run
+    "run_comparison": ("exowalk.studies.comparison", "run_comparison"),
+    "run_model_study": ("exowalk.studies.model_study", "run_model_study"),
+    "walk_on_ground": ("exowalk.studies.ground_walk", "walk_on_ground"),
+    "run_floor": ("exowalk.studies.floor", "run_floor"),
+    "reproduce": ("exowalk.studies.reproduce", "reproduce"),
     # the walk on the ground: what it takes (issue 9)
     "run_ground_sweep": ("exowalk.sweep.ground", "run_ground_sweep"),
     "what_it_takes": ("exowalk.analysis.ground_targets", "what_it_takes"),
     # files
     "write_plan": ("exowalk.planning.io", "write_plan"),
-    "write_log": ("exowalk.sim.log", "write_log"),
+    "write_log": ("exowalk.studies.simulation", "write_walk"),
 }
 
 
@@ -112,17 +121,22 @@ __all__ = [
     "controller_names",
     "describe",
     "load_config",
+    "log_metrics",
     "mae_deg",
     "make_controller",
     "plan_gait",
     "plant_model",
+    "reproduce",
     "rmse_deg",
     "run_comparison",
+    "run_floor",
     "run_ground_sweep",
+    "run_model_study",
     "simulate",
     "to_mjcf",
     "to_urdf",
     "tracking_metrics",
+    "walk_on_ground",
     "what_it_takes",
     "write_log",
     "write_plan",
@@ -147,7 +161,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # for type checkers and IDEs; nothing is imported at run time
     from exowalk.analysis.ground_targets import what_it_takes
     from exowalk.analysis.metrics import mae_deg, rmse_deg, tracking_metrics
-    from exowalk.cli.compare_cmd import run_comparison
+    from exowalk.analysis.metrics import of_log as log_metrics
     from exowalk.config import ExowalkConfig, config_from_dict, config_to_toml, load_config
     from exowalk.control.registry import make_controller
     from exowalk.model import PlantModel, plant_model
@@ -157,6 +171,11 @@ if TYPE_CHECKING:  # for type checkers and IDEs; nothing is imported at run time
     from exowalk.planning.gait import GaitPlan, plan_gait
     from exowalk.planning.io import write_plan
     from exowalk.reference import JointTrajectory, Reference
-    from exowalk.sim.log import write_log
     from exowalk.sim.loop import SimLog, simulate
+    from exowalk.studies.comparison import run_comparison
+    from exowalk.studies.floor import run_floor
+    from exowalk.studies.ground_walk import walk_on_ground
+    from exowalk.studies.model_study import run_model_study
+    from exowalk.studies.reproduce import reproduce
+    from exowalk.studies.simulation import write_walk as write_log
     from exowalk.sweep.ground import run_ground_sweep

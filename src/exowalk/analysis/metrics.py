@@ -255,3 +255,63 @@ def ground_metrics(t: np.ndarray, cols: dict, tau: np.ndarray, joints, *, suppor
         "single_support_ticks": int(single.sum()),
         "crutch": crutch,
     }
+
+
+def of_log(log) -> dict:
+    """metrics.json of one simulated walk: the log hands its arrays up, this computes the figures.
+
+    With the tracking error of :func:`tracking_metrics` (MAE, RMSE, max |e| per joint [deg],
+    over the initial step and per gait cycle), per joint also ``saturated_ticks`` (ticks the
+    drive clipped the command), ``at_limit_ticks`` (ticks with |tau| >= limit (1 - 1e-12),
+    whoever clipped it: a controller that clamps its own output is never clipped by the plant)
+    and ``max_abs_tau_nm``; the run's seed, duration, period, limits, the log's ``meta``
+    (integrator, rate, plant, design, phase, interrupted ...) and, where the plant handed them up
+    (``log.plant_sections``), the ``ground`` object (:func:`ground_metrics`) and the ``wearer``
+    object (:func:`exowalk.model.wearer.wearer_metrics`).
+
+    Parameters
+    ----------
+    log : SimLog
+        What :func:`exowalk.simulate` returned.
+
+    Returns
+    -------
+    dict
+        The content of metrics.json (DESIGN.md), JSON-able.
+    """
+    joints = tracking_metrics(log.t, log.q, log.qd, log.joints, log.period, log.periodic_start)
+    for i, j in enumerate(log.joints):
+        joints[j]["saturated_ticks"] = int(log.saturated_ticks[i])
+        joints[j]["at_limit_ticks"] = int(np.sum(np.abs(log.tau[:, i]) >= log.torque_limit[i] * (1 - 1e-12)))
+        joints[j]["max_abs_tau_nm"] = float(np.max(np.abs(log.tau[:, i]))) if len(log.t) else 0.0
+    out = {
+        "controller": log.controller,
+        "joints": joints,
+        "seed": log.seed,
+        "duration_s": log.duration,
+        "period_s": log.period,
+        "periodic_start_s": log.periodic_start,
+        "saturated_ticks": int(log.saturated_ticks.sum()),
+        "at_limit_ticks": int(sum(v["at_limit_ticks"] for v in joints.values())),
+        "torque_limit_nm": {j: float(log.torque_limit[i]) for i, j in enumerate(log.joints)},
+        **dict(log.meta.items()),
+    }
+    sections = log.plant_sections
+    if sections.get("ground") is not None:
+        out["ground"] = ground_metrics(log.t, log.plant_columns, log.tau, log.joints, dq=log.dq, **sections["ground"])
+    if "wearer" in sections:
+        from exowalk.model.wearer import wearer_metrics
+
+        t = log.t
+        dt = float(t[1] - t[0]) if len(t) > 1 else 1.0 / float(log.meta.get("rate_hz", 1000.0))
+        out["wearer"] = wearer_metrics(tau_exo=log.tau, dq=log.dq, dt=dt, **sections["wearer"])
+    return out
+
+
+def cycle_rmse(log) -> tuple[np.ndarray, np.ndarray]:
+    """(start times [s], RMSE [deg] per whole gait cycle (rows) and joint (columns)) of a walk's
+    log: :func:`rmse_deg` of e = q - q_d over each window of :func:`cycle_windows`."""
+    w = cycle_windows(log.t, log.period, log.periodic_start)
+    e = log.q - log.qd
+    return (np.array([t0 for _, _, t0 in w]),
+            np.array([rmse_deg(e[a:b]) for a, b, _ in w]).reshape(-1, len(log.joints)))

@@ -32,6 +32,7 @@ import time
 import mujoco
 import numpy as np
 
+from exowalk.analysis.metrics import of_log
 from exowalk.config import ExowalkConfig
 from exowalk.control.registry import make_controller
 from exowalk.sim.loop import simulate
@@ -102,7 +103,7 @@ def ground(quick: bool = False, timestep: float | None = None, prefix: str = "si
     n = int(round(best.duration * cfg.control.rate_hz))
     if timestep is not None:
         return {f"{prefix}_realtime_factor": best.realtime_factor, f"{prefix}_us_per_tick": best.wall_s / n * 1e6,
-                f"{prefix}_fell": bool(best.ground_metrics()["fell"])}
+                f"{prefix}_fell": bool(of_log(best)["ground"]["fell"])}
     t = np.arange(2) * 1e-3
     from exowalk.sim.ground import pelvis_table
 
@@ -115,7 +116,7 @@ def ground(quick: bool = False, timestep: float | None = None, prefix: str = "si
     return {
         "sim_ground_realtime_factor": best.realtime_factor,
         "sim_ground_duration_s": best.duration,
-        "sim_ground_fell": bool(best.ground_metrics()["fell"]),
+        "sim_ground_fell": bool(of_log(best)["ground"]["fell"]),
         "sim_ground_us_per_tick": best.wall_s / n * 1e6,
         "sim_ground_vs_bare_mujoco": best.wall_s / bare,
     }

@@ -1,5 +1,5 @@
 """``exowalk animate DIR --out walk.gif|walk.mp4``: the walk of a plan or log folder, rendered
-headless (:mod:`exowalk.analysis.animation`)."""
+headless (:mod:`exowalk.studies.views`, :mod:`exowalk.analysis.animation`)."""
 
 from __future__ import annotations
 
@@ -10,15 +10,6 @@ import typer
 
 from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, get_config
-from exowalk.errors import ExowalkError
-
-
-def parse_size(size: str) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in size.lower().split("x"))
-    except ValueError:
-        raise ExowalkError("--size", f"must read WIDTHxHEIGHT in pixels, e.g. 480x360, got {size!r}") from None
-    return w, h
 
 
 @app.command("animate")
@@ -36,26 +27,12 @@ def animate(
     config: ConfigOpt = None,
 ) -> None:
     """Animate the exoskeleton + wearer with its feet, COM, DCM and ZMP (and ground forces on the ground plant)."""
-    import numpy as np
+    from exowalk.studies.views import animate_folder
 
-    from exowalk.analysis.animation import animate as render
-
-    w, h = parse_size(size)
-    if not folder.is_dir():
-        raise ExowalkError("DIR", f"{folder} is not a folder")
-    res = render(folder, out, cfg=get_config(config), fps=fps, speed=speed, renderer=renderer.lower(), width=w,
-                 height=h, start=start, end=end)
+    res, warnings = animate_folder(folder, out, cfg=get_config(config), fps=fps, speed=speed, renderer=renderer,
+                                   size=size, start=start, end=end)
+    for w in warnings:
+        typer.echo(w, err=True)
     s = res["scene"]
-    if s.source == "plan":
-        import pandas as pd
-
-        plan = pd.read_csv(folder / "plan.csv")
-        k = int(s.rows[0])
-        cols = ["lankle_x", "lankle_y", "lankle_z", "rankle_x", "rankle_y", "rankle_z"]
-        want = plan[cols].to_numpy()[k].reshape(2, 3)
-        gap = float(np.abs(s.ankles[0] - want).max())
-        if gap > 1e-3:
-            typer.echo(f"warning: the model's ankles sit {gap * 1e3:.1f} mm from plan.csv's; "
-                       "was the plan made with another --config?", err=True)
     typer.echo(f"wrote {out}: {res['frames']} frames at {fps:g} fps ({res['renderer']}), "
                f"t = {s.t[0]:.2f}..{s.t[-1]:.2f} s")

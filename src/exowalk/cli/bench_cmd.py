@@ -1,4 +1,5 @@
-"""``exowalk bench``: one JSON object of benchmark figures, keys carrying their unit."""
+"""``exowalk bench``: one JSON object of benchmark figures, keys carrying their unit
+(:mod:`exowalk.studies.benchmarks`)."""
 
 from __future__ import annotations
 
@@ -18,10 +19,9 @@ def bench(
     ] = None,
 ) -> None:
     """Time the planner, the controller, the closed loop and the real-time loop."""
-    from exowalk.bench import MODULES, run_all
+    from exowalk.studies.benchmarks import areas, run_benchmarks
 
-    known = {m.rsplit(".", 1)[-1] for m in MODULES}
     for o in only or []:
-        if o not in known:
-            raise typer.BadParameter(f"unknown area {o!r}; known: {sorted(known)}", param_hint="--only")
-    typer.echo(json.dumps(run_all(quick=quick, only=only), indent=2))
+        if o not in areas():
+            raise typer.BadParameter(f"unknown area {o!r}; known: {sorted(areas())}", param_hint="--only")
+    typer.echo(json.dumps(run_benchmarks(quick=quick, only=only), indent=2))

@@ -1,4 +1,6 @@
-"""Options and helpers shared by the commands."""
+"""Options and helpers shared by the commands: the options' types, ``--config``, the ``--out``
+folder (made once the arguments are good, removed again if a refused command left it empty).
+The argument checks are :mod:`exowalk.studies.checks` (a study runs them too)."""
 
 from __future__ import annotations
 
@@ -7,8 +9,12 @@ from typing import Annotated, Optional
 
 import typer
 
-from exowalk.config import ExowalkConfig, load_config, validation_error_to_exowalk
+from exowalk.config import ExowalkConfig, load_config
 from exowalk.errors import ExowalkError
+from exowalk.studies.checks import check_as, check_duration, check_seed, seed_list, with_plant
+
+__all__ = ["ConfigOpt", "DurationOpt", "OutOpt", "PlantOpt", "SeedOpt", "check_as", "check_duration", "check_seed",
+           "forget_created", "get_config", "out_dir", "remove_empty_created", "seed_list", "with_plant"]
 
 ConfigOpt = Annotated[
     Optional[Path],
@@ -75,70 +81,8 @@ SeedOpt = Annotated[
 ]
 
 
-def check_as(cfg: ExowalkConfig, key: str, value, option: str):
-    """``value`` of the option ``option`` checked by the rules of the config field ``key`` that
-    it stands in for (``--seed`` for ``plant.seed``), exactly as a config file's value would be.
-
-    Returns the value as the config would hold it; None stays None (the option not given).
-
-    Raises
-    ------
-    ExowalkError
-        Naming ``option``, with the field's range (``--seed: must be a non-negative integer in
-        [0, 4294967295] (got -1), as plant.seed``).
-    """
-    from pydantic import ValidationError
-
-    if value is None:
-        return None
-    *path, name = key.split(".")
-    section = cfg
-    for part in path:
-        section = getattr(section, part)
-    probe = section.model_copy()  # the config's validators, on a copy (validate_assignment)
-    try:
-        setattr(probe, name, value)
-    except ValidationError as err:
-        raise ExowalkError(option, f"{validation_error_to_exowalk(err).problem}, as {key}") from None
-    return getattr(probe, name)
-
-
-def seed_list(cfg: ExowalkConfig, text: str, option: str = "--seeds") -> tuple[int, ...]:
-    """``--seeds 0,1,2``: each a ``plant.seed`` (the config's range), repeats dropped, at least one."""
-    try:
-        vals = tuple(dict.fromkeys(int(v) for v in text.split(",") if v.strip()))
-    except ValueError:
-        raise ExowalkError(option, f"must be comma-separated whole numbers, got {text!r}") from None
-    if not vals:
-        raise ExowalkError(option, f"must be one or more seeds >= 0, got {text!r}")
-    for v in vals:
-        check_as(cfg, "plant.seed", v, option)
-    return vals
-
-
-def check_seed(cfg: ExowalkConfig, seed: int | None) -> int | None:
-    """A ``--seed`` is a ``plant.seed`` (:func:`check_as`)."""
-    return check_as(cfg, "plant.seed", seed, "--seed")
-
-
-def check_duration(duration: float | None) -> float | None:
-    """A ``--duration`` must be a positive, finite number of seconds (or absent)."""
-    if duration is not None and not (0.0 < duration < float("inf")):
-        raise ExowalkError("--duration", f"must be a positive, finite number of seconds, got {duration}")
-    return duration
-
-
 PlantOpt = Annotated[
     Optional[str],
     typer.Option("--plant", help="suspended (the bench test) or ground (on a floor, with crutches); "
                  "default: plant.condition.", show_default=False),
 ]
-
-
-def with_plant(cfg: ExowalkConfig, plant: str | None) -> ExowalkConfig:
-    """``cfg`` with ``plant.condition`` set by ``--plant`` (unchanged when absent)."""
-    if plant is None:
-        return cfg
-    if plant not in ("suspended", "ground"):
-        raise ExowalkError("--plant", f"must be suspended or ground, got {plant!r}")
-    return cfg.model_copy(update={"plant": cfg.plant.model_copy(update={"condition": plant})})

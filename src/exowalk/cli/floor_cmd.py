@@ -30,7 +30,7 @@ def floor(
 ) -> None:
     """The person walking in the exoskeleton on the floor: floor.csv, floor_targets.csv, floor.json."""
     from exowalk.errors import ExowalkError
-    from exowalk.sweep.grid import parse_controllers
+    from exowalk.studies.sweeps import parse_controllers
 
     check_duration(duration)
     cfg = get_config(config)

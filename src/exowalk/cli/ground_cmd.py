@@ -33,48 +33,6 @@ from exowalk.cli.common import (
 from exowalk.errors import ExowalkError
 
 
-def _floats(text: str | None, default: tuple, name: str, lo: float, hi: float) -> tuple[float, ...]:
-    if text is None:
-        return default
-    try:
-        vals = tuple(float(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise ExowalkError(name, f"must be comma-separated numbers, got {text!r}") from None
-    if not vals:
-        raise ExowalkError(name, "no value given")
-    for v in vals:
-        if not (lo <= v <= hi):
-            raise ExowalkError(name, f"values must lie in [{lo:g}, {hi:g}], got {v:g}")
-    return vals
-
-
-def _hip_rolls(text: str | None, cfg) -> tuple[float, ...] | None:
-    """``--hip-roll-torque``: N m, or multiples of the drive's hip roll limit (``1x,1.5x``)."""
-    if text is None:
-        return None
-    from exowalk.sweep.ground import hip_roll_limit
-
-    base = hip_roll_limit(cfg)
-    name = "--hip-roll-torque"
-    out = []
-    for tok in (t.strip() for t in text.split(",")):
-        if not tok:
-            continue
-        factor = tok.lower().endswith("x")
-        try:
-            v = float(tok[:-1] if factor else tok)
-        except ValueError:
-            raise ExowalkError(name, f"must be comma-separated torques [N m] or multiples like 1.5x, got {text!r}") \
-                from None
-        v = v * base if factor else v
-        if not (1.0 <= v <= 1000.0):
-            raise ExowalkError(name, f"torques must lie in [1, 1000] N m, got {v:g}")
-        out.append(v)
-    if not out:
-        raise ExowalkError(name, "no value given")
-    return tuple(out)
-
-
 def _seed_list(text: str, seed: int | None, cfg) -> tuple[int, ...]:
     """``--seeds 0,1,2``: each a ``plant.seed`` (the config's range), repeats dropped."""
     if seed is not None:
@@ -106,45 +64,40 @@ def ground_sweep_cmd(
     config: ConfigOpt = None,
 ) -> None:
     """What the walk on the ground takes: the targets judged over crutch support x step length."""
-    import pandas as pd
     from rich.console import Console
     from rich.table import Table
 
-    from exowalk.sweep import ground as gs
-    from exowalk.sweep.grid import parse_controllers
-    from exowalk.sweep.runner import check_backend
+    from exowalk.studies import sweeps
 
     cfg = get_config(config)
     check_duration(duration)
     seed = check_seed(cfg, seed)
-    shares = _floats(support, gs.SHARES, "--support", 0.0, 1.0)
-    steps = _floats(step, gs.STEPS, "--step", 0.05, 2.0)
-    hip_rolls = _hip_rolls(hip_roll_torque, cfg)
-    heels = None if heel_lift is None else _floats(heel_lift, (), "--heel-lift", 0.0, 0.2)
+    default_shares, default_steps = sweeps.ground_grid_defaults()
+    shares = sweeps.floats(support, default_shares, "--support", 0.0, 1.0)
+    steps = sweeps.floats(step, default_steps, "--step", 0.05, 2.0)
+    hip_rolls = sweeps.hip_rolls(hip_roll_torque, cfg)
+    heels = None if heel_lift is None else sweeps.floats(heel_lift, (), "--heel-lift", 0.0, 0.2)
     seed_list = None if seeds is None else _seed_list(seeds, seed, cfg)
-    names_ = parse_controllers(controllers)
-    check_backend("process", workers)
+    names_ = sweeps.parse_controllers(controllers)
+    sweeps.check_workers(workers)
     folder = out_dir(out)
-    rows = gs.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,
-                               workers=workers, echo=typer.echo, hip_roll_limits=hip_rolls,
-                               heel_lifts=heels, seeds=seed_list)
+    rows = sweeps.run_ground_sweep(cfg, folder, names_, shares, steps, extra_points=(), duration=duration, seed=seed,
+                                   workers=workers, echo=typer.echo, hip_roll_limits=hip_rolls,
+                                   heel_lifts=heels, seeds=seed_list)
     table = Table(title="What the walk on the ground takes (least support, then the weakest hip roll drive, "
                   "the least heel lift, the longest step)")
     for col in ("controller", "target", "met", "at", "value"):
         table.add_column(col)
-    takes = pd.read_csv(folder / gs.TAKES_NAME, keep_default_na=False, na_values=[""]).to_dict("records")
-    for r in takes:  # as written (what_it_takes of the rows, the swept axes named)
-        met = "-" if pd.isna(r["met"]) else ("met" if str(r["met"]) == "True" else "NOT met (best point)")
-        table.add_row(r["controller"], r["target"], met, r["point"], r["value"])
+    takes = sweeps.takes_table(folder)
+    for r in takes:
+        table.add_row(*r)
     if takes:
         Console(width=110).print(table)
     else:
         typer.echo("no walk of the sweep ran: nothing to judge (ground_sweep.csv says why)", err=True)
-    wrote = [folder / gs.CSV_NAME, folder / gs.TAKES_NAME]
+    wrote = list(sweeps.ground_files(folder))
     if figures and takes:
-        from exowalk.analysis.figures_ground import sweep_figure
-
-        wrote.append(sweep_figure(folder / gs.CSV_NAME, folder / "ground_sweep.png"))
+        wrote.append(sweeps.ground_sweep_figure(folder))
     typer.echo("wrote " + ", ".join(str(p) for p in wrote))
     if any(r.get("status") != "ok" for r in rows):
         raise typer.Exit(1)

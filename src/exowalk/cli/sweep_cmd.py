@@ -17,38 +17,21 @@ from exowalk.cli.app import app
 from exowalk.cli.common import ConfigOpt, DurationOpt, OutOpt, PlantOpt, check_duration, get_config, with_plant
 
 
-def summary_table(csv_path: Path, echo=typer.echo) -> None:
+def summary_table(csv_path: Path) -> None:
     """Mean RMSE [deg] over the joints, one row per point, one column per controller."""
-    import pandas as pd
     from rich.console import Console
     from rich.table import Table
 
-    from exowalk.sweep.results import param_columns
+    from exowalk.studies.sweeps import sweep_table
 
-    df = pd.read_csv(csv_path, dtype=str, keep_default_na=False)
-    params = param_columns(list(df.columns))
-    ctrls = list(dict.fromkeys(df["controller"]))
+    params, ctrls, rows = sweep_table(csv_path)
     table = Table(title="mean RMSE over the joints [deg]")
-    for p in params:
-        table.add_column(p)
+    for c in params:
+        table.add_column(c)
     for c in ctrls:
         table.add_column(c, justify="right")
-    keys = list(dict.fromkeys(tuple(r) for r in df[params].itertuples(index=False))) if params else [()]
-    for key in keys:
-        sel = df
-        for p, v in zip(params, key):
-            sel = sel[sel[p] == v]
-        cells = []
-        for c in ctrls:
-            s = sel[sel["controller"] == c]
-            m = s[s["joint"] == "mean"]
-            if len(m):
-                cells.append(f"{float(m['rmse_deg'].iloc[0]):.4f}")
-            elif (s["status"] == "error").any():
-                cells.append("failed")
-            else:
-                cells.append("-")
-        table.add_row(*key, *cells)
+    for r in rows:
+        table.add_row(*r)
     Console().print(table)
 
 
@@ -89,18 +72,11 @@ def sweep(
     """Sweep config parameters (gains, disturbances, gait, seeds) across controllers.
 
     Each (point, controller) job adds its rows to DIR/sweep.csv as it finishes. A failing job is recorded with its error and the sweep goes on; the exit status is then 1 (2: a bad argument, before anything runs)."""  # noqa: E501
-    from exowalk.errors import ExowalkError
-    from exowalk.sweep import parse_controllers, parse_param, parse_seeds, run_sweep
+    from exowalk.studies.sweeps import parse_axes, parse_controllers, run_sweep, sweep_figure
 
     cfg = with_plant(get_config(config), plant)
     check_duration(duration)
-    axes = [parse_param(p) for p in (param or [])]
-    if seed is not None:
-        if any(a.path == "plant.seed" for a in axes):
-            raise ExowalkError("--seed", "plant.seed is already swept by --param")
-        axes.append(parse_seeds(seed))
-    if not axes:
-        raise ExowalkError("--param", "give at least one --param PATH=V1,V2,... (or --seed)")
+    axes = parse_axes(param, seed)
     names = parse_controllers(controllers)
     folder = out
     command = ["exowalk", "sweep", *[x for p in (param or []) for x in ("--param", p)],
@@ -117,8 +93,6 @@ def sweep(
     line = (f"{res.ok} jobs ok, {res.failed} failed" + (f", {res.skipped} already done" if res.skipped else "")
             + f" in {res.wall_s:.1f} s; wrote {res.csv}, {res.json}")
     if figures:
-        from exowalk.analysis.figures_sweep import sweep_figure
-
         png = sweep_figure(res.csv, folder / "sweep.png")
         if png is not None:
             line += f", {png}"

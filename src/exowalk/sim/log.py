@@ -7,6 +7,10 @@
 Angles in rad, torques in N m. ``metrics.json``: ``controller``, ``joints.<j>.mae_deg /
 rmse_deg / max_abs_deg / saturated_ticks / per_cycle``, seed, duration, limits.
 
+The log hands its data up: this module writes the columns, and ``metrics.json`` only as it is
+given (computed above the simulation by :func:`exowalk.analysis.metrics.of_log`; the public
+``exowalk.write_log``, :func:`exowalk.studies.simulation.write_walk`, computes and writes both).
+
 ``fmt`` (``exowalk simulate --log-format``): ``csv`` (default) writes ``log.csv`` with the
 fast, byte-identical writer of :mod:`exowalk.io.tables` (floats ``%.10g``); ``parquet`` writes
 ``log.parquet`` (same columns, float64 exactly) instead; ``both`` writes both.
@@ -55,8 +59,9 @@ def log_frame(log: SimLog):
     return pd.DataFrame(log_columns(log))
 
 
-def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv", metrics: dict | None = None) -> tuple[Path, Path]:
-    """Write the log (``fmt``: csv, parquet or both) and ``metrics.json`` into ``out_dir``.
+def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv",
+              metrics: dict | None = None) -> tuple[Path, Path | None]:
+    """Write the log (``fmt``: csv, parquet or both) and, when given, ``metrics.json`` into ``out_dir``.
 
     What ``exowalk simulate`` writes (DESIGN.md's contract; the columns are this module's).
 
@@ -70,13 +75,14 @@ def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv", metrics: dict 
         ``log.csv`` (t [s], q [rad], dq [rad/s], qd, dqd, tau, tau_cmd, dist, distd [N m]
         per joint, then the controller's signals), ``log.parquet`` (same columns), or both.
     metrics : dict, optional
-        ``log.metrics()`` when the caller has it already (default: computed here).
+        metrics.json's content (``exowalk.analysis.metrics.of_log(log)``); None: no
+        metrics.json is written (a stale one is removed).
 
     Returns
     -------
-    tuple of Path
+    tuple
         The log's path (``log.csv`` unless ``fmt="parquet"``) and metrics.json's (MAE / RMSE
-        per joint [deg], Section IV-B).
+        per joint [deg], Section IV-B), None when ``metrics`` is None.
     """
     if fmt not in LOG_FORMATS:
         raise ExowalkError("--log-format", f"must be one of {', '.join(LOG_FORMATS)}, got {fmt!r}")
@@ -92,5 +98,9 @@ def write_log(log: SimLog, out_dir: str | Path, fmt: str = "csv", metrics: dict 
     if fmt in ("csv", "both"):
         path = write_csv(cols, out / "log.csv")
     mpath = out / "metrics.json"
-    mpath.write_text(json.dumps(log.metrics() if metrics is None else metrics, indent=2) + "\n")
+    if metrics is None:
+        if mpath.exists():  # not this log's
+            mpath.unlink()
+        return path, None
+    mpath.write_text(json.dumps(metrics, indent=2) + "\n")
     return path, mpath

@@ -65,8 +65,9 @@ class SimLog:
     seed : int
         Seed of D_d. ``wall_s``: wall-clock time of the loop [s].
 
-    ``metrics()`` returns the metrics.json content: MAE / RMSE / max |e| per joint [deg]
-    (Section IV-B, Fig. 16), per gait cycle and over the initial step.
+    The log holds data only; its metrics.json content (MAE / RMSE / max |e| per joint [deg],
+    Section IV-B, Fig. 16, per gait cycle and over the initial step; the plant's sections) is
+    computed above the simulation, by :func:`exowalk.analysis.metrics.of_log`.
     """
 
     controller: str
@@ -93,7 +94,7 @@ class SimLog:
 
     @property
     def ground(self) -> dict | None:
-        """On the ground: the inputs of analysis.metrics.ground_metrics besides the columns (else None)."""
+        """On the ground: the inputs of the ground metrics besides the columns (else None)."""
         return self.plant_sections.get("ground")
 
     @property
@@ -103,44 +104,6 @@ class SimLog:
     @property
     def realtime_factor(self) -> float:
         return self.duration / self.wall_s if self.wall_s > 0 else float("inf")
-
-    def metrics(self) -> dict:
-        from exowalk.analysis.metrics import tracking_metrics
-
-        joints = tracking_metrics(self.t, self.q, self.qd, self.joints, self.period, self.periodic_start)
-        for i, j in enumerate(self.joints):
-            joints[j]["saturated_ticks"] = int(self.saturated_ticks[i])
-            # Ticks whose applied torque sits at the drive limit, whoever clipped it (a
-            # controller that clamps its own output to the limit is never clipped by the plant).
-            joints[j]["at_limit_ticks"] = int(np.sum(np.abs(self.tau[:, i]) >= self.torque_limit[i] * (1 - 1e-12)))
-            joints[j]["max_abs_tau_nm"] = float(np.max(np.abs(self.tau[:, i]))) if len(self.t) else 0.0
-        return {
-            "controller": self.controller,
-            "joints": joints,
-            "seed": self.seed,
-            "duration_s": self.duration,
-            "period_s": self.period,
-            "periodic_start_s": self.periodic_start,
-            "saturated_ticks": int(self.saturated_ticks.sum()),
-            "at_limit_ticks": int(sum(v["at_limit_ticks"] for v in joints.values())),
-            "torque_limit_nm": {j: float(self.torque_limit[i]) for i, j in enumerate(self.joints)},
-            **{k: v for k, v in self.meta.items()},
-            **({"ground": self.ground_metrics()} if self.ground is not None else {}),
-            **({"wearer": self.wearer_metrics()} if "wearer" in self.plant_sections else {}),
-        }
-
-    def ground_metrics(self) -> dict:
-        """metrics.json's ``ground`` object (:func:`exowalk.analysis.metrics.ground_metrics`)."""
-        from exowalk.analysis.metrics import ground_metrics
-
-        return ground_metrics(self.t, self.plant_columns, self.tau, self.joints, dq=self.dq, **self.ground)
-
-    def wearer_metrics(self) -> dict:
-        """metrics.json's ``wearer`` object (:func:`exowalk.model.wearer.wearer_metrics`)."""
-        from exowalk.model.wearer import wearer_metrics
-
-        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0 / float(self.meta.get("rate_hz", 1000.0))
-        return wearer_metrics(tau_exo=self.tau, dq=self.dq, dt=dt, **self.plant_sections["wearer"])
 
 
 def reference_table(trajectory: JointTrajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -339,7 +302,8 @@ def simulate(
     -------
     SimLog
         Every tick's state, reference, torques, disturbances and controller signals;
-        ``.metrics()`` gives MAE / RMSE per joint [deg]; :func:`write_log` writes the files.
+        ``exowalk.analysis.metrics.of_log(log)`` gives MAE / RMSE per joint [deg];
+        ``exowalk.write_log`` writes the files.
 
     Raises
     ------

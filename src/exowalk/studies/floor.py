@@ -3,7 +3,8 @@
 The paper's volunteer is a healthy 73 kg man walking 50 s in the exoskeleton on the floor with
 a crutch. Here (``plant.condition = "ground"``, the healthy wearer of ``[wearer]`` giving at most
 half of his walk's torque, feet on a shod heel, insoles, the gait time from contact) every walk
-is a job on the process pool of :func:`exowalk.sweep.runner.run_jobs`:
+is a :class:`~exowalk.studies.walks.Walk` on the walk pool (:func:`floor_requests`; ``exowalk
+reproduce`` runs them beside its other sections'):
 
 - ``main``: the default configuration on the ground, each controller of ``controllers``
   (``pd``, ``pd-matched``, the default ``arc``) on each seed of D_d;
@@ -37,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from exowalk.errors import ExowalkError
+from exowalk.studies.figure_log import FIGURE_EVERY, FIGURE_PREFIXES, write_figure_log  # noqa: F401 - the floor's
 
 CONTROLLERS = ("pd", "pd-matched", "arc")
 SEEDS = (0, 1, 2)
@@ -104,52 +106,27 @@ def floor_jobs(cfg, controllers=CONTROLLERS, seeds=SEEDS, duration: float | None
     return jobs
 
 
-def _walk(job: dict) -> dict:
-    from exowalk.config import config_from_dict
-    from exowalk.control.registry import make_controller
-    from exowalk.planning import plan_gait
-    from exowalk.sim.loop import simulate
+def floor_requests(jobs: list[dict]) -> list:
+    """Each job of :func:`floor_jobs` as a :class:`~exowalk.studies.walks.Request` (its seed is in
+    its config; the first seed's main walks keep the report's log, :func:`write_figure_log`)."""
+    from exowalk.studies.walks import Request, Walk
 
-    cfg = config_from_dict(job["config"])
-    plan = plan_gait(cfg)
-    log = simulate(cfg, make_controller(job["controller"], cfg, plan.trajectory), plan.trajectory,
-                   duration=job.get("duration"), plan=plan)
-    m = log.metrics()
-    if job.get("out"):
-        write_figure_log(log, job["out"], m)
-    return {"metrics": {k: m[k] for k in ("joints", "ground", "wearer", "phase", "phase_events", "duration_s")
-                        if k in m}, "realtime_factor": float(log.realtime_factor)}
+    return [Request(Walk.of(j["config"], j["controller"], None, j["duration"], label=f"floor: {j['params']['label']}"),
+                    (("figure_log", j["out"]),) if j.get("out") else ()) for j in jobs]
 
 
-FIGURE_EVERY = 10  # the report's logs: every 10th tick (100 Hz)
-FIGURE_PREFIXES = ("q_", "qd_", "tau_", "grf_", "cop_", "support_", "pelvis_", "sole_", "zmp_plan_", "contact_")
+METRIC_KEYS = ("joints", "ground", "wearer", "phase", "phase_events", "duration_s")
 
 
-def write_figure_log(log, out, metrics: dict, every: int = FIGURE_EVERY) -> Path:
-    """The report's copy of a walk in ``out``: ``metrics.json`` (of the full 1 kHz walk) and a
-    ``log.csv`` of every ``every``-th tick with the columns the figures draw (``t``, ``q_``, ``qd_``,
-    ``tau_`` (drive and wearer), the ground and insole columns): 3 MB instead of 80 MB for 50 s.
-    metrics.json's ``log`` says so; ``exowalk simulate --plant ground`` writes the full log."""
-    from exowalk.io.tables import write_csv
-    from exowalk.sim.log import log_columns
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    cols = {k: v[::every] for k, v in log_columns(log).items()
-            if k == "t" or (k.startswith(FIGURE_PREFIXES) and not k.startswith("tau_cmd_"))}
-    path = write_csv(cols, out / "log.csv")
-    meta = {**metrics, "log": {"every_ticks": int(every), "columns": "the figures' only",
-                               "full_log": "exowalk simulate --plant ground --config (this walk's config)"}}
-    (out / "metrics.json").write_text(json.dumps(meta, indent=2) + "\n")
-    return path
-
-
-def _job(job: dict) -> dict:
-    """One walk (a ``run_jobs`` job function): never raises."""
-    from exowalk.sweep.runner import guarded
-
-    out = guarded(job, _walk)
-    out.update(part=job["part"], seed=job["seed"], config=job["config"])
+def job_result(job: dict, res: dict) -> dict:
+    """A walk's result as the floor's rows read it (:func:`row_of`)."""
+    out = {"job": job["job"], "params": job["params"], "controller": job["controller"], "part": job["part"],
+           "seed": job["seed"], "config": job["config"], "status": res["status"], "error": res.get("error", ""),
+           "wall_s": res.get("wall_s", 0.0)}
+    if res["status"] == "ok":
+        m = res["metrics"]
+        out["metrics"] = {k: m[k] for k in METRIC_KEYS if k in m}
+        out["realtime_factor"] = res.get("realtime_factor")
     return out
 
 
@@ -299,26 +276,39 @@ def run_floor(cfg, folder, controllers=CONTROLLERS, seeds=SEEDS, duration: float
     dict
         ``rows``, ``targets``, ``phase``, ``wearers`` (the files' contents).
     """
-    from exowalk.sweep.runner import run_jobs
+    from exowalk.studies.walks import result_of, run_walks
 
     if not seeds:
         raise ExowalkError("--seeds", "needs at least one seed")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     jobs = floor_jobs(cfg, tuple(controllers), tuple(seeds), duration, folder=folder)
+    requests = floor_requests(jobs)
+    by_key = {}
+    for job, r in zip(jobs, requests):
+        by_key.setdefault(r.walk, job)
+
+    def done(p, res) -> None:
+        if on_walk is not None:
+            on_walk(job_result(by_key[p.walk], res))
+
+    results = run_walks(requests, workers if workers is not None else None, on_done=done)
+    return write_floor(folder, jobs, [job_result(j, result_of(results, r.walk)) for j, r in zip(jobs, requests)],
+                       tuple(controllers), tuple(seeds), echo)
+
+
+def write_floor(folder: Path, jobs: list[dict], results: list[dict], controllers=CONTROLLERS, seeds=SEEDS,
+                echo: Callable[[str], None] = print) -> dict:
+    """The study's files from each job's result (:func:`job_result`); returns what they hold."""
     rows = []
-    by_id = {j["job"]: j for j in jobs}
-    for res in run_jobs(jobs, workers=workers, job_fn=_job):
-        job = by_id[res["job"]]  # a worker that died returns no part, seed or config
-        res = {"part": job["part"], "seed": job["seed"], "config": job["config"], **res}
+    for res in results:
         rows.append(row_of(res))
         if res.get("status") == "error":
             echo(f"floor: {res['params']['label']}: {res.get('error')}")
-        if on_walk is not None:
-            on_walk(res)
     rows.sort(key=lambda r: (r["part"], r["label"]))
     targets = judge(rows, tuple(controllers))
     phase, wearers = phase_rows(rows), wearer_rows(rows)
+    folder = Path(folder)
     _write_csv(folder / "floor.csv", rows)
     _write_csv(folder / "floor_targets.csv", targets)
     _write_csv(folder / "floor_phase.csv", phase)
@@ -330,5 +320,5 @@ def run_floor(cfg, folder, controllers=CONTROLLERS, seeds=SEEDS, duration: float
     return result
 
 
-__all__ = ["CONTROLLERS", "SEEDS", "SUPPORTS", "TARGETS", "VARIABILITY", "floor_jobs", "judge", "phase_rows",
-           "row_of", "run_floor", "wearer_rows"]
+__all__ = ["CONTROLLERS", "SEEDS", "SUPPORTS", "TARGETS", "VARIABILITY", "floor_jobs", "floor_requests", "job_result",
+           "judge", "phase_rows", "row_of", "run_floor", "wearer_rows", "write_floor"]

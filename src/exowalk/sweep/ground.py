@@ -130,6 +130,7 @@ def point_data(base: dict, point: dict) -> dict:
 
 
 def _walk(job: dict) -> dict:
+    from exowalk.analysis.metrics import of_log
     from exowalk.config import config_from_dict
     from exowalk.control.registry import make_controller
     from exowalk.planning import plan_gait
@@ -139,7 +140,7 @@ def _walk(job: dict) -> dict:
     plan = plan_gait(cfg)
     log = simulate(cfg, make_controller(job["controller"], cfg, plan.trajectory), plan.trajectory,
                    duration=job.get("duration"), seed=job.get("seed"), plan=plan)
-    m = log.metrics()
+    m = of_log(log)
     torques = plan.meta["drive_limits"].get("peak_torque") or {}
     worst = max(torques, key=lambda j: torques[j]["peak_nm"]) if torques else None
     return {"metrics": {"joints": m["joints"], "ground": m["ground"]}, "plan_torque_joint": worst,

@@ -62,7 +62,8 @@ def _plan(cfg):
 
 
 def summarize(metrics: dict) -> dict:
-    """The small per-job result from ``SimLog.metrics()``: per joint and the mean over joints."""
+    """The small per-job result from metrics.json's content (``analysis.metrics.of_log``): per
+    joint and the mean over joints."""
     joints = {}
     for j, v in metrics["joints"].items():
         joints[j] = {
@@ -103,6 +104,7 @@ def guarded(job: dict, measure: Callable[[dict], dict]) -> dict:
 
 
 def _track(job: dict) -> dict:
+    from exowalk.analysis.metrics import of_log
     from exowalk.config import config_from_dict
     from exowalk.control.registry import make_controller
     from exowalk.sim.loop import simulate
@@ -111,7 +113,7 @@ def _track(job: dict) -> dict:
     traj = _plan(cfg)
     ctrl = make_controller(job["controller"], cfg, traj)
     log = simulate(cfg, ctrl, traj, duration=job.get("duration"), seed=None)
-    return {"sim_s": float(log.duration), **summarize(log.metrics())}
+    return {"sim_s": float(log.duration), **summarize(of_log(log))}
 
 
 def run_job(job: dict) -> dict:
