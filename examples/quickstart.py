@@ -31,7 +31,7 @@ ctrl = exowalk.make_controller(args.controller, cfg, plan.trajectory)
 log = exowalk.simulate(cfg, ctrl, plan.trajectory, duration=args.duration, seed=args.seed)
 
 # 3. metrics: MAE and RMSE per joint in degrees (Section IV-B, Fig. 16); write the files
-metrics = log.metrics()
+metrics = exowalk.log_metrics(log)  # the log holds data; analysis computes its metrics
 for joint, m in metrics["joints"].items():
     print(f"{joint}: MAE {m['mae_deg']:.3f} deg  RMSE {m['rmse_deg']:.3f} deg")
 exowalk.write_log(log, args.out)  # log.csv + metrics.json, as `exowalk simulate` writes them
