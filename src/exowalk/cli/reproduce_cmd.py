@@ -72,15 +72,17 @@ def reproduce(
     for line in res.lines:
         typer.echo(line)
     typer.echo(f"{res.walks} walks on {opts.workers if opts.workers is not None else rep.cores()} processes; "
-               "time: " + ", ".join(_time(k, v) for k, v in res.times.items()))
+               "time: " + "; ".join(_time(k, v) for k, v in res.times.items()))
     typer.echo(f"wrote {res.report}")
 
 
 def _time(name: str, v) -> str:
+    """``the floor 97 s of work, done at 88 s`` (its walks and figures in the workers, and when
+    its last figure was in, from the start); the plan and the total in wall seconds."""
     if name in ("total", "plan"):
         return f"{name} {v if name == 'total' else v[0]:.0f} s"
     busy, at = v
-    return f"{name} {busy:.0f} s (done at {at:.0f} s)" if at is not None else f"{name} {busy:.0f} s"
+    return f"{name} {busy:.0f} s of work" + (f", done at {at:.0f} s" if at is not None else "")
 
 
 class _bar:

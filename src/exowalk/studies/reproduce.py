@@ -488,26 +488,22 @@ def _report(cfg, folder: Path, opts: Options, the_parts: list[Part], results: di
     """report.html from the parts' sections, in the report's order; (path, summary lines)."""
     from exowalk.analysis.report import Section, write_report
     from exowalk.config import config_to_toml
-    from exowalk.studies.comparison import summary_line
     from exowalk.studies.walks import result_of
 
     by = {part.name: part for part in the_parts}
     plan = by["plan"].rendered
     sections = list(plan["the plan's figures"]) + [plan["the planned walk, animated"]]
     cmp_part = by["the comparison"]
-    lines = []
     for r in cmp_part.requests:
-        res = result_of(results, r.walk)
         for out in r.outputs:
-            if out[0] in ("tracking",):
-                sections += res["outputs"][out]
+            if out[0] == "tracking":
+                sections += result_of(results, r.walk)["outputs"][out]
     for r in cmp_part.requests:
-        res = result_of(results, r.walk)
         for out in r.outputs:
             if out[0] == "learning":
-                sections += res["outputs"][out]
-        if r.walk.controller in ("pd", "arc"):
-            lines.append("the comparison (the paper's gains): " + summary_line(r.walk.controller, res["metrics"]))
+                sections += result_of(results, r.walk)["outputs"][out]
+    lines = ["the comparison (the paper's gains), mean RMSE over the joints: "
+             + _means(results, cmp_part.requests)]
     figs = cmp_part.rendered["Fig. 16 and the claims"]
     sections += figs["compare"]
     sections.insert(0, figs["claims"])
@@ -517,9 +513,9 @@ def _report(cfg, folder: Path, opts: Options, the_parts: list[Part], results: di
         sections[0].tables[0].rows += claim_rows
         from exowalk.studies.model_study import long_walk_line
 
-        arc = next(r for r in by["the model design"].requests if r.walk.controller == "arc")
-        lines.append("the model design: " + summary_line("arc", result_of(results, arc.walk)["metrics"]))
-        lines.append("the model design's " + long_walk_line(folder / "arc_model"))
+        compare = [r for r in by["the model design"].requests if r.walk.label.startswith("model design: ")]
+        lines.append("the model design (ARC designed for this plant): " + _means(results, compare) + "; "
+                     + long_walk_line(folder / "arc_model"))
     if "the floor" in by:
         part = by["the floor"]
         if part.error is None:
@@ -531,6 +527,8 @@ def _report(cfg, folder: Path, opts: Options, the_parts: list[Part], results: di
     sections += ground or []
     if "the units experiment" in by:
         sections += by["the units experiment"].rendered["the units experiment's figures"]
+        lines.append("the units experiment (output read as motor-side torque): "
+                     + _means(results, by["the units experiment"].requests))
     config_toml = config_to_toml(cfg)
     sections.append(Section("Configuration", text=[
         "The run used these parameters (the paper's values unless overridden); "
@@ -540,6 +538,18 @@ def _report(cfg, folder: Path, opts: Options, the_parts: list[Part], results: di
             f"{opts.duration if opts.duration is not None else cfg.gait.duration:g} s per controller, "
             f"wall time {time.perf_counter() - t0:.0f} s")
     return write_report(folder, sections, TITLE, meta), lines
+
+
+def _means(results: dict, requests) -> str:
+    """``pd 3.07, arc 9.46 deg``: each run's mean RMSE over the joints."""
+    from exowalk.studies.walks import result_of
+
+    out = []
+    for r in requests:
+        m = result_of(results, r.walk)["metrics"]
+        v = [j["rmse_deg"] for j in m["joints"].values()]
+        out.append(f"{r.walk.controller} {sum(v) / len(v):.3g}")
+    return ", ".join(out) + " deg"
 
 
 def _floor_line(floor_dir: Path) -> str:
