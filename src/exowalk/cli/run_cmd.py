@@ -76,7 +76,12 @@ def run(
         raise ExowalkError("--duration", "is needed with --clock virtual")
     if realtime is not None:
         cfg.hardware.realtime = realtime
-    traj, source, stops = _reference(cfg)
+    traj, source, stops, plan = _reference(cfg)
+    from exowalk.hardware.commands import ScriptedCommands
+    from exowalk.hardware.walk_setup import make_walk
+
+    walk = make_walk(cfg, traj, stops, plan)  # every step length a command may ask, planned now
+    sources = [ScriptedCommands(cfg.hardware.commands)] if cfg.hardware.commands else []
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
     try:
@@ -87,7 +92,7 @@ def run(
 
             vclock = VirtualClock()
         loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
-                            stops=stops, clock=vclock)
+                            stops=stops, clock=vclock, sources=sources, walk=walk)
         res = loop.run()
     finally:
         bus.close()
@@ -105,6 +110,7 @@ def run(
     )
     for w in tm.get("warnings", []):
         print(f"exowalk: warning: {w}", file=sys.stderr)
+    _print_logbook(loop.session_report())
     for k, v in tm["realtime"].items():
         if v.startswith(("not permitted", "not taken")):
             print(f"exowalk: note: {k} {v}", file=sys.stderr)
@@ -126,9 +132,27 @@ def run(
 
 
 def _reference(cfg):
-    """The planned gait, its source and its stopping steps (planned ahead, before the loop)."""
+    """The planned gait, its source, its stopping steps (planned ahead, before the loop) and the plan."""
     from exowalk.planning import plan_gait
     from exowalk.planning.stopping import StopTable
 
     plan = plan_gait(cfg)
-    return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory)
+    return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory), plan
+
+
+def _print_logbook(rep: dict) -> None:
+    """The session's commands, one line each (session.json has them all)."""
+    book = rep["commands"]
+    entries = book["entries"]
+    if not entries:
+        return
+    print(f"commands: {book['accepted']} accepted, {book['refused']} refused (session.json)", file=sys.stderr)
+    shown = entries if len(entries) <= 40 else entries[:20] + entries[-20:]
+    for i, e in enumerate(shown):
+        if len(entries) > 40 and i == 20:
+            print(f"  ... {len(entries) - 40} more", file=sys.stderr)
+        took = f", took effect at {e['effect_t']:.3f} s ({e['effect']})" if e.get("effect_t") is not None else ""
+        verdict = "accepted" if e["accepted"] else "refused"
+        why = f": {e['reason']}" if e["reason"] else ""
+        print(f"  {e['t']:8.3f} s  {e['command']:<8} from {e['source']:<8} in {e['state']:<9} {verdict}{why}{took}",
+              file=sys.stderr)

@@ -219,9 +219,11 @@ class AdjustConfig(StrictModel):
     speed_step: float = Field(0.1, gt=0.0, le=0.5, description="each faster/slower multiplies the speed by 1 +- this")
     speed_min: float = Field(0.6, gt=0.0, le=1.0, description="slowest walking speed, a share of the plan's")
     speed_max: float = Field(1.4, ge=1.0, le=3.0, description="fastest walking speed, a share of the plan's")
-    step_step: float = Field(0.1, gt=0.0, le=0.5, description="each longer/shorter changes the step length by this share")
+    step_step: float = Field(0.1, gt=0.0, le=0.5,
+                             description="each longer/shorter changes the step length by this share")
     step_min: float = Field(0.5, gt=0.0, le=1.0, description="shortest step, a share of the plan's step length")
-    step_max: float = Field(1.3, ge=1.0, le=2.0, description="longest step, a share of the plan's (the planner's reach may bound it)")
+    step_max: float = Field(1.3, ge=1.0, le=2.0,
+                            description="longest step, a share of the plan's (the planner's reach may bound it)")
 
     @model_validator(mode="after")
     def _order(self) -> "AdjustConfig":

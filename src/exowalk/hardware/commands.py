@@ -52,7 +52,9 @@ def check_command(name: str, where: str = "command") -> str:
 @runtime_checkable
 class CommandSource(Protocol):
     """Where commands come from. ``poll`` must not block and must not raise: a source that
-    fails (a gamepad unplugged) returns :data:`NONE` from then on and says why in ``status``."""
+    fails (a gamepad unplugged) returns :data:`NONE` from then on and says why in ``status``.
+    A source with ``every_cycle = True`` is polled every cycle (it must cost a few hundred
+    nanoseconds), the others every :data:`POLL_CYCLES`."""
 
     name: str
 
@@ -69,6 +71,7 @@ class ScriptedCommands:
     (entries at the same time keep their order). ``done`` once the last one was handed out."""
 
     name = "script"
+    every_cycle = True  # cheap (an index compare): polled each cycle, so a command lands on its own tick
 
     def __init__(self, script):
         items = [(float(c.at_s), check_command(c.command, "hardware.commands")) for c in script]

@@ -56,6 +56,7 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware.bus import JointBus, JointState
+from exowalk.hardware.commands import COMMANDS, POLL_CYCLES
 from exowalk.hardware.log import CycleLog
 from exowalk.hardware.realtime import Histogram, MonotonicClock, Quiet, Realtime, VirtualClock, os_report  # noqa: F401
 from exowalk.hardware.session import DONE, FADE, GAIT, PHASES, RAMP, STANDING, STOPPING, Session, smoothstep  # noqa: F401
@@ -67,14 +68,15 @@ from exowalk.reference import JointTrajectory, Reference
 SAFETY_NAMES = [s.name.lower() for s in SafetyState]
 TRIP_NAMES = [t.name.lower() for t in Trip]
 SCALARS = ["cycle", "wall_time", "t", "t_gait", "lateness_us", "compute_us", "overrun", "phase", "safety",
-           "trip", "trip_joint", "trip_value", "trip_limit", "fired", "sat_mask", "soft_mask"]
+           "trip", "trip_joint", "trip_value", "trip_limit", "fired", "sat_mask", "soft_mask", "command"]
 GROUPS = ["q", "dq", "qd", "dqd", "tau_cmd", "tau"]
 LOG_COLUMNS = SCALARS + [c for g in GROUPS for c in columns(g)]
 LOG_FORMATS = {"cycle": "%d", "wall_time": "%.6f", "t": "%.6f", "t_gait": "%.6f", "lateness_us": "%.2f",
                "compute_us": "%.2f", "overrun": "%d", "fired": "%d", "sat_mask": "%d",
                "soft_mask": "%d"}
-LOG_NAMES = {"phase": PHASES, "safety": SAFETY_NAMES, "trip": TRIP_NAMES, "trip_joint": list(JOINTS)}
-KEY_POLL = 50  # cycles between two keyboard polls
+LOG_NAMES = {"phase": PHASES, "safety": SAFETY_NAMES, "trip": TRIP_NAMES, "trip_joint": list(JOINTS),
+             "command": ["none", *COMMANDS]}
+KEY_POLL = POLL_CYCLES  # cycles between two polls of the keyboard and the command sources
 
 
 class Columns:
@@ -111,7 +113,7 @@ class RealtimeLoop:
     def __init__(self, cfg: HardwareConfig, bus: JointBus, controller, trajectory: JointTrajectory,
                  out_dir: str | Path, duration: float | None = None, supervisor: Supervisor | None = None,
                  install_signals: bool = True, estop_key: bool = False, hook=None, stops=None, clock=None,
-                 telemetry=None):
+                 telemetry=None, sources=None, wait: bool | None = None, walk=None):
         self.cfg = cfg
         self.bus = bus
         self.controller = controller
@@ -125,11 +127,17 @@ class RealtimeLoop:
         self.telemetry = telemetry  # the live view (exowalk.hardware.live): offered each logged row, never waits
         self.clock = clock or MonotonicClock()
         self.judge = getattr(bus, "judge", None)
-        self.session = Session(cfg, trajectory, stops)
+        self.sources = list(sources or [])  # CommandSource's (exowalk.hardware.commands), polled in the slack
+        scripted = [s for s in self.sources if getattr(s, "name", "") == "script"]
+        self.script = scripted[0] if scripted else None
+        # a scripted session starts standing and waits for its start; a timed one walks after the ramp
+        self.session = Session(cfg, trajectory, stops, wait=self.script is not None if wait is None else wait,
+                               walk=walk)
+        self.echo = None  # a callable given each new logbook entry (the CLI shows commands on a terminal)
         self.controller_error = ""
         self.stop_reason = ""
         self._sigint_count = 0
-        self._pending: list[str] = []  # stop requests from signal handlers, taken by the loop
+        self._pending: list[tuple[str, str]] = []  # (command, source) from signal handlers, taken by the loop
         pauses = bool(getattr(bus, "pauses_with_loop", False))
         if cfg.timing_clock == "plant" and not pauses:
             raise ExowalkError("hardware.timing_clock", f"'plant' needs a backend whose plant pauses with the "
@@ -144,7 +152,11 @@ class RealtimeLoop:
     # -- requests -------------------------------------------------------------------------------
     def request_stop(self, reason: str = "stop requested") -> None:
         """A normal stop (the loop takes it at its next cycle): stop into standing; a second fades."""
-        self._pending.append(reason)
+        self._pending.append(("stop", reason))
+
+    def command(self, name: str, source: str = "api") -> None:
+        """Any command of the vocabulary (the loop takes it at its next cycle)."""
+        self._pending.append((name, source))
 
     def _on_signal(self, signum, frame) -> None:
         if signum == signal.SIGUSR1:
@@ -155,13 +167,25 @@ class RealtimeLoop:
             if self._sigint_count > 1:
                 self.sup.request_estop()
                 return
-        self.request_stop(signal.Signals(signum).name)
+        self.request_stop(signal.Signals(signum).name)  # a signal is a "stop" from the source SIGINT/SIGTERM
 
     def _take_requests(self, t: float) -> None:
         while self._pending:
-            reason = self._pending.pop(0)
-            if self.session.request_stop(t, reason) and not self.stop_reason:
-                self.stop_reason = reason
+            name, source = self._pending.pop(0)
+            self._take(name, source, t)
+
+    def _take(self, name: str, source: str, t: float) -> None:
+        ses = self.session
+        first = name == "stop" and ses.requests == 0
+        e = ses.command(name, source, t)
+        if name == "estop" and e is not None and e.accepted:
+            self.sup.request_estop()
+        elif name == "estop":
+            self.sup.request_estop()  # past the logbook's limit an e-stop still acts
+        if first and ses.requests == 1 and not self.stop_reason:
+            self.stop_reason = source
+        if e is not None and self.echo is not None:
+            self.echo(e)
 
     # -- set-up and tear-down ------------------------------------------------------------------
     def _setup(self) -> None:
@@ -220,6 +244,11 @@ class RealtimeLoop:
         finally:
             if self._keys is not None:
                 self._keys.restore()
+            for src in self.sources:
+                try:
+                    src.close()
+                except Exception:  # a source that fails to close must not hide the run's end
+                    pass
             for s, h in self._old_handlers.items():
                 signal.signal(s, h)
             self.log.close()
@@ -333,6 +362,7 @@ class RealtimeLoop:
             row[c.fired] = sup.fired
             row[c.sat_mask] = sup.sat_mask
             row[c.soft_mask] = sup.soft_mask
+            row[c.command] = self.session.last_command
             row[c.q] = self.meas.q
             row[c.dq] = self.meas.dq
             row[c.qd] = self.ref.q
@@ -347,6 +377,7 @@ class RealtimeLoop:
             for ev in events[self.n_events:]:
                 self.log.event(ev.__dict__ | {"wall_time": self.start_wall})
             self.n_events = len(events)
+        self.session.last_command = 0
         self.lat_h.add(self.lateness)
         self.cmp_h.add(self.compute)
 
@@ -385,12 +416,11 @@ class RealtimeLoop:
                 if sup.state == SafetyState.OFF and not self.stop_reason:
                     self.stop_reason = f"safety trip: {sup.trip.name.lower()}"
                 return True
-        if self._keys is not None and self.k % KEY_POLL == 0:
-            key = self._keys.poll()
-            if key == "estop":
-                sup.request_estop()
-            elif key == "stop":
-                self.request_stop("key q")
+        if self.k % KEY_POLL == 0:
+            self._poll_sources()
+        elif self.script is not None:
+            for name in self.script.poll(self.t):
+                self._take(name, "script", self.t)
         if self.session.needs_plan:  # a stop was requested: its stopping step, in the slack
             self.session.prepare()
         if self.deadline - self.clock.now_ns() > self.spin + 200_000:
@@ -398,6 +428,29 @@ class RealtimeLoop:
         if self.stalls is not None:
             self.stalls.tick(self.k)
         return False
+
+    def _poll_sources(self) -> None:
+        """Keys and command sources, in the slack: each name arrived goes to the session now."""
+        if self._keys is not None:
+            key = self._keys.poll()
+            if key == "estop":
+                self._take("estop", "key", self.t)
+            elif key == "stop":
+                self._take("stop", "key q", self.t)
+        for src in self.sources:
+            for name in src.poll(self.t):
+                self._take(name, src.name, self.t)
+        if self.script is not None and self.script.done and not self.session.script_done:
+            self.session.script_done = True
+
+    def session_report(self) -> dict:
+        """session.json: the logbook of the commands and what the session did."""
+        ses = self.session
+        w = ses.walk
+        return {"commands": ses.book.summary(), "sources": [getattr(s, "name", "?") for s in self.sources],
+                "started": "standing" if ses.wait else "walking", "walks": ses.walks,
+                "final_phase": PHASES[ses.phase], "final_speed": w.speed, "final_step": w.step_share,
+                "stop": ses.stop_report}
 
     def _timing(self) -> dict:
         sup, ses = self.sup, self.session
@@ -433,6 +486,7 @@ class RealtimeLoop:
             "controller_error": self.controller_error,
             "warnings": self.warnings,
             "start_ramp_s": ses.ramp_time,
+            "commands": {"accepted": ses.book.counts["accepted"], "refused": ses.book.counts["refused"]},
         }
         if getattr(ses.stops, "rejected", None):
             timing["stop_plans_rejected"] = ses.stops.rejected
@@ -456,6 +510,7 @@ class RealtimeLoop:
             self._teardown()
         timing = self._timing()
         (self.out / "timing.json").write_text(json.dumps(timing, indent=2, default=float) + "\n")
+        (self.out / "session.json").write_text(json.dumps(self.session_report(), indent=2, default=float) + "\n")
         sup = self.sup
         return LoopResult(timing, self.k, self.stop_reason, sup.state.name.lower(), sup.trip.name.lower(),
                           list(sup.events))

@@ -32,6 +32,32 @@ The reference the loop follows, phase by phase (the log's ``phase`` column):
 
 An e-stop (second SIGINT, SIGUSR1, space) bypasses all this: it is the supervisor's.
 ``stop_report`` (timing.json ``stop``) gives the request, switch, standing and fade times.
+
+Commands (:mod:`~exowalk.hardware.commands`; docs/hardware.md has the table). Every request,
+from a key, a signal, a script, a button or the duration, goes through :meth:`Session.command`,
+which accepts or refuses it by the state it finds and writes it to the logbook (``book``):
+
+============ =================================== =============================================
+state        accepts                             does
+============ =================================== =============================================
+``ramp``     ``start`` (a waiting session)       walks when the ramp ends
+             ``stop``                            the ramp ends standing (a second: fade)
+``standing`` ``start``                           ramp to the plan's first pose, walk again
+             ``stop``                            fade -> off
+``gait``     ``faster`` ``slower`` ``longer``    the next step boundary on (:mod:`~exowalk.hardware.walk`)
+             ``shorter``
+             ``stop``                            the stopping step at the next step boundary
+``stopping`` ``stop``                            fade at once (a second request)
+any          ``estop``                           the supervisor's e-stop (the loop's)
+============ =================================== =============================================
+
+Anything else is refused with the reason (``start`` while walking, ``faster`` while standing,
+a change while another is under way, beyond ``[hardware.adjust]`` or the drives). A session
+made with ``wait=True`` (a scripted one) ends its ramp standing and waits for ``start``; it
+fades ``hold_time`` after it stands once its script is done (``script_done``); without ``wait``
+(the timed session) it walks after the ramp and fades ``hold_time`` after a stop, unless a
+``start`` comes first. A change of speed or step and a stop walked from a changed walk use the
+joint-space stop (the planned stopping steps belong to the plan's own speed and step).
 """
 
 from __future__ import annotations
@@ -42,6 +68,8 @@ import numpy as np
 
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
+from exowalk.hardware.commands import COMMAND_INDEX, CommandBook, Entry
+from exowalk.hardware.walk import WalkSchedule, smoothstep
 from exowalk.joints import JOINTS, N_JOINTS
 from exowalk.planning.stopping import JointStop, StopTable
 from exowalk.reference import JointTrajectory, Reference
@@ -49,23 +77,29 @@ from exowalk.reference import JointTrajectory, Reference
 PHASES = ["ramp", "gait", "stopping", "standing", "fade", "done"]
 RAMP, GAIT, STOPPING, STANDING, FADE, DONE = range(6)
 RAMP_PEAK = 1.875  # max ds/du of the quintic: the ramp's peak speed is RAMP_PEAK |delta| / T
+RESTART_MIN = 0.5  # [s] shortest ramp back onto the plan's first pose when walking again
+__all__ = ["PHASES", "RAMP", "GAIT", "STOPPING", "STANDING", "FADE", "DONE", "Session", "smoothstep",
+           "step_boundaries"]
 
 
-def smoothstep(u: float) -> tuple[float, float, float]:
-    """Quintic s(u) = 10u^3 - 15u^4 + 6u^5 and its first two derivatives, u clipped to [0, 1]."""
-    u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
-    u2 = u * u
-    return (u2 * u * (10.0 - 15.0 * u + 6.0 * u2), 30.0 * u2 * (1.0 - 2.0 * u + u2),
-            60.0 * u * (1.0 - 3.0 * u + 2.0 * u2))
+def step_boundaries(stops, trajectory: JointTrajectory) -> list[float]:
+    """The gait phases of the step boundaries of the repeated cycle: the switch times of the
+    plan's last two stopping steps (the double support that ends a step), else 0 and 1/2."""
+    if isinstance(stops, StopTable) and np.isfinite(stops.switch[-2:]).all():
+        return [float(((stops.switch[i] - trajectory.periodic_start) / trajectory.period) % 1.0) for i in (-2, -1)]
+    return [0.0, 0.5]
 
 
 class Session:
-    """The phase machine of one run (module doc). ``reference(t, ref)`` once per cycle."""
+    """The phase machine of one run (module doc). ``reference(t, ref)`` once per cycle;
+    :meth:`command` for every request."""
 
-    def __init__(self, cfg: HardwareConfig, trajectory: JointTrajectory, stops: StopTable | None = None):
+    def __init__(self, cfg: HardwareConfig, trajectory: JointTrajectory, stops: StopTable | None = None,
+                 wait: bool = False, walk: WalkSchedule | None = None):
         self.cfg = cfg
         self.traj = trajectory
         self.stops = stops
+        self.wait = bool(wait)
         self.v_lim = np.array(cfg.safety.velocity_limit, dtype=np.float64)
         self.q_min = np.array(cfg.safety.q_min, dtype=np.float64)
         self.q_max = np.array(cfg.safety.q_max, dtype=np.float64)
@@ -73,20 +107,33 @@ class Session:
         trajectory.sample_into(0.0, self.gait0)
         self.q_stand = self.gait0.q.copy()
         self.q_hold = self.q_stand.copy()  # the standing pose held (the stop's last pose)
+        a = cfg.adjust
+        self.walk = walk or WalkSchedule(trajectory, None, step_boundaries(stops, trajectory), 0.9 * self.v_lim,
+                                         a.speed_step, a.speed_min, a.speed_max)
+        self.book = CommandBook()
         self.ramp_time = float(cfg.start_ramp)
         self.hold_time = float(cfg.hold_time)
         self.fade_time = float(cfg.stop_fade)
         self.phase = RAMP
         self.motion = RAMP  # what the reference does (the fade keeps it)
         self.t_gait = 0.0
-        self.requests = 0
+        self.t_walk0 = 0.0  # loop time the current walk began
+        self.requests = 0  # stop requests
         self.stop_pending = False
+        self.start_pending = False
+        self.script_done = False  # a scripted session's last command was given
+        self.walks = 0  # walks begun
+        self.last_command = 0  # COMMAND_INDEX + 1 of the last command taken (the log's column)
         self.q0 = np.zeros(N_JOINTS)
         self.delta = np.zeros(N_JOINTS)
-        self._sel = None  # (switch time, StoppingStep or JointStop)
+        self._ramp_t0 = 0.0
+        self._ramp_T = self.ramp_time
+        self._sel = None  # (switch time, StoppingStep or JointStop, real-time sampled)
         self._t_switch = math.inf
         self._t_standing = math.inf
+        self._sw_rate = 1.0
         self._fade_start = 0.0
+        self._awaiting: dict[str, Entry] = {}  # command -> its entry, until it takes effect
         self.stop_report: dict = {}
 
     # -- start ------------------------------------------------------------------------------
@@ -111,23 +158,90 @@ class Session:
         if self.ramp_time > 0.0:
             need = float(np.max(RAMP_PEAK * np.abs(self.delta) / (self.cfg.start_speed * self.v_lim)))
             self.ramp_time = max(self.ramp_time, need)
-        self.phase = self.motion = RAMP if self.ramp_time > 0.0 else GAIT
+        self._ramp_T = self.ramp_time
+        self.t_walk0 = self.ramp_time
+        if self.ramp_time > 0.0:
+            self.phase = self.motion = RAMP
+        elif self.wait:
+            self.phase = self.motion = STANDING
+            self.q_hold = self.q_stand.copy()
+            self.stop_report["standing_t"] = 0.0
+        else:
+            self.phase = self.motion = GAIT
+            self.walks = 1
 
-    # -- requests -----------------------------------------------------------------------------
-    def request_stop(self, t: float, reason: str) -> bool:
-        """A normal stop request at loop time ``t``; the second one fades. True if it is new."""
+    # -- commands -------------------------------------------------------------------------------
+    def command(self, name: str, source: str, t: float) -> Entry | None:
+        """Take the command ``name`` from ``source`` at loop time ``t``: accept or refuse it by the
+        state (module doc) and write it to the logbook. ``estop`` is only recorded here (the
+        supervisor acts on it). Returns the logbook entry (None past the book's limit)."""
+        state = PHASES[self.phase]
+        ok, why = self._decide(name, source, t)
+        self.last_command = COMMAND_INDEX.get(name, -1) + 1
+        e = self.book.add(name, source, t, state, ok, why)
+        if e is not None and ok:
+            if name == "estop":
+                e.effect_t, e.effect = t, "e-stop requested of the supervisor"
+            elif name == "stop" and self.phase == FADE:
+                e.effect_t, e.effect = t, "fade"
+            else:
+                self._awaiting[name if name in ("start", "stop") else "change"] = e
+        return e
+
+    def _decide(self, name: str, source: str, t: float) -> tuple[bool, str]:
+        ph, m = self.phase, self.motion
+        if name not in COMMAND_INDEX:
+            return False, "unknown command"
+        if name == "estop":
+            return True, ""
+        if ph in (FADE, DONE):
+            return False, "the session is ending (fade)"
+        if name == "stop":
+            return self._stop(t, source)
+        if name == "start":
+            if m == RAMP and not self.walks and not self.stop_pending:
+                if self.start_pending or not self.wait:
+                    return False, "already starting: the walk begins when the ramp ends"
+                self.start_pending = True
+                return True, "walks when the ramp ends"
+            if m == STANDING and ph == STANDING:
+                self._restart(t)
+                return True, "ramp to the plan's first pose, then walk"
+            if m == GAIT and not self.stop_pending:
+                return False, "already walking"
+            return False, f"{PHASES[m]}: start again once standing"
+        # faster, slower, longer, shorter
+        if m != GAIT or self.stop_pending:
+            return False, f"{name} is taken while walking, not in {PHASES[m] if not self.stop_pending else 'a stop'}"
+        ok, why, _ = self.walk.request(name)
+        return ok, why
+
+    def _stop(self, t: float, reason: str) -> tuple[bool, str]:
         self.requests += 1
         if self.stops == "fade":  # a harness that wants the run to end at once (fault drills)
             self.stop_report = {"reason": reason, "requested_t": t, "planner": "fade"}
             self.start_fade(t, reason)
-            return self.requests == 1
-        if self.requests == 1:
+            return True, "fade (the harness's stop)"
+        m = self.motion
+        walking = m == GAIT or (m == RAMP and (self.walks or self.start_pending or not self.wait))
+        if walking and not self.stop_pending:
             self.stop_pending = True
+            self.start_pending = False
             self.stop_report = {"reason": reason, "requested_t": t, "requested_t_gait": self.t_gait,
                                 "requested_phase": PHASES[self.phase]}
-            return True
+            cancelled = self.walk.cancel()
+            if cancelled and "change" in self._awaiting:
+                e = self._awaiting.pop("change")
+                e.effect = "cancelled by a stop"
+            return True, "stop into standing at the next step boundary" if m == GAIT else "the ramp ends standing"
         self.start_fade(t, reason)
-        return False
+        return True, "fade"
+
+    def request_stop(self, t: float, reason: str) -> bool:
+        """A normal stop request at loop time ``t`` from ``reason`` (a signal, a key, the duration);
+        the second one fades. True if it is the first."""
+        self.command("stop", reason, t)
+        return self.requests == 1
 
     def start_fade(self, t: float, reason: str = "") -> None:
         if self.phase in (FADE, DONE):
@@ -137,32 +251,68 @@ class Session:
         self.stop_report.setdefault("reason", reason)
         self.stop_report["fade_t"] = t
         self.stop_report["fade_reason"] = reason
+        self._took_effect("stop", t, "fade")
+
+    def _took_effect(self, key: str, t: float, what: str) -> None:
+        e = self._awaiting.pop(key, None)
+        if e is not None:
+            e.effect_t, e.effect = t, what
+
+    def _restart(self, t: float) -> None:
+        """From standing: the quintic to the plan's first pose at ``start_speed``, then the walk."""
+        self.q0[:] = self.q_hold
+        np.subtract(self.gait0.q, self.q0, out=self.delta)
+        need = float(np.max(RAMP_PEAK * np.abs(self.delta) / (self.cfg.start_speed * self.v_lim)))
+        self._ramp_T = max(RESTART_MIN, need) if need > 1e-9 else 0.0
+        self._ramp_t0 = t
+        self.phase = self.motion = RAMP
+        self.stop_pending = False
+        self.requests = 0
+        self._sel = None
+        self._t_switch = self._t_standing = math.inf
+        self.start_pending = True
+        self.stop_report = {}
 
     # -- the reference, once per cycle ----------------------------------------------------------
     def reference(self, t: float, ref: Reference) -> float:
         """Fill ``ref`` for loop time ``t``, advance the phase; returns the gait time."""
         m = self.motion
         if m == RAMP:
-            if t < self.ramp_time:
+            if t < self._ramp_t0 + self._ramp_T:
                 self._ramp(t, ref)
                 return 0.0
-            m = self.motion = STANDING if self.stop_pending else GAIT
+            go = (self.start_pending or not self.wait) and not self.stop_pending
+            m = self.motion = GAIT if go else STANDING
             if m == STANDING:
+                self.q_hold = self.q_stand.copy()
                 self._standing_from(t)
+            else:
+                self.t_walk0 = self._ramp_t0 + self._ramp_T
+                self.walk.reset()
+                self.walks += 1
+                self.start_pending = False
+                self._took_effect("start", t, "walk")
             if self.phase == RAMP:
                 self.phase = m
-        self.t_gait = t - self.ramp_time
+        t_walk = t - self.t_walk0
         if m == GAIT:
+            w = self.walk
+            self.t_gait = w.tau_anchor + w.rate * (t_walk - w.t_anchor) if not w.blending else w.tau
             if self.t_gait >= self._t_switch:
                 m = self.motion = STOPPING
                 if self.phase == GAIT:
                     self.phase = STOPPING
                 self.stop_report["switch_t"] = t
+                self._t_switch_loop = t
+                self._took_effect("stop", t, "stopping step")
             else:
-                self.traj.sample_into(self.t_gait, ref)
+                self.t_gait = w.sample_into(t_walk, ref)
+                if w.started:
+                    self._took_effect("change", t, f"speed {w._r1:.2f}, step {w.variants[w._to].share:.2f}")
                 return self.t_gait
         if m == STOPPING:
-            s = self.t_gait - self._t_switch
+            self.t_gait = self._walk_time(t_walk)
+            s = (self.t_gait - self._t_switch) / self._sw_rate
             self._sel[1].sample_into(s, ref)
             ref.t = self.t_gait
             ref.phase = -1.0
@@ -171,14 +321,22 @@ class Session:
                 self._standing_from(t)
             return self.t_gait
         # standing (held)
+        self.t_gait = self._walk_time(t_walk)
         ref.q[:] = self.q_hold
         ref.dq[:] = 0.0
         ref.ddq[:] = 0.0
         ref.t = self.t_gait
         ref.phase = -1.0
-        if self.phase == STANDING and t - self.stop_report["standing_t"] >= self.hold_time - 1e-12:
+        if (self.phase == STANDING and (not self.wait or self.script_done)
+                and t - self.stop_report["standing_t"] >= self.hold_time - 1e-12):
             self.start_fade(t, "hold_time")
         return self.t_gait
+
+    def _walk_time(self, t_walk: float) -> float:
+        """Plan time after the walk: it goes on at the walk's last rate (a time-indexed memory
+        keeps its clock); before any walk, the time since the ramp ended."""
+        w = self.walk
+        return w.tau_anchor + w.rate * (t_walk - w.t_anchor)
 
     def torque_scale(self, t: float) -> float:
         """1 but in the fade (``1 - s(u)``) and after it (0, phase ``done``)."""
@@ -193,8 +351,8 @@ class Session:
 
     # -- pieces ------------------------------------------------------------------------------
     def _ramp(self, t: float, ref: Reference) -> None:
-        T = self.ramp_time
-        s, ds, dds = smoothstep(t / T)
+        T = self._ramp_T
+        s, ds, dds = smoothstep((t - self._ramp_t0) / T)
         np.multiply(self.delta, s, out=ref.q)
         ref.q += self.q0
         np.multiply(self.delta, ds / T, out=ref.dq)
@@ -213,30 +371,39 @@ class Session:
         next cycle on: off the cycle's critical path (it allocates; the joint-space stop takes
         about a millisecond)."""
         ref = Reference()
-        self._select(ref, self.t_gait + self.cfg.period)
+        self._select(ref, self.t_gait + self.cfg.period * self.walk.rate)
 
     def _select(self, ref: Reference, t_g: float) -> None:
         """The stopping step a stop walks from gait time ``t_g`` on."""
         st = None
         ts = t_g
-        if isinstance(self.stops, StopTable):
+        w = self.walk
+        if isinstance(self.stops, StopTable) and w.on_plan:
             ts, st = self.stops.select(t_g)
         if st is not None:
             self._sel = (ts, st.trajectory)
             self._t_switch, self._t_standing = ts, st.t_standing
+            self._sw_rate = 1.0
             self.q_hold = st.trajectory.q[-1].copy()
             self.stop_report.update(planner="dcm", step=st.step, switch_t_gait=ts,
                                     stopping_s=st.t_standing)
             return
-        self.traj.sample_into(t_g, ref)
+        if w.on_plan:
+            self.traj.sample_into(t_g, ref)
+        else:  # a changed walk: from the next step boundary, once any change under way is walked
+            ts = w.next_boundary(t_g)
+            w.state_at(ts, ref)
         js = JointStop(ref.q, ref.dq, ref.ddq, self.q_stand, self.cfg.start_speed * self.v_lim,
                        dt=self.traj.dt)
-        self._sel = (t_g, js)
-        self._t_switch, self._t_standing = t_g, js.T
+        self._sel = (ts, js)
+        self._t_switch, self._t_standing = ts, js.T
+        self._sw_rate = w.rate if not w.blending else w._r1
         self.q_hold = self.q_stand.copy()
-        self.stop_report.update(planner="joint", switch_t_gait=t_g, stopping_s=js.T)
+        self.stop_report.update(planner="joint", switch_t_gait=ts, stopping_s=js.T)
 
     def _standing_from(self, t: float) -> None:
         if self.phase in (RAMP, GAIT, STOPPING):
             self.phase = STANDING
         self.stop_report["standing_t"] = t
+        if "stop" in self._awaiting and self.stop_pending:
+            pass  # the stop's effect was its switch; standing is in stop_report

@@ -47,7 +47,7 @@ import numpy as np
 from exowalk.errors import ExowalkError, ExowalkWarning
 
 #: columns of a run log that hold names, not numbers (``exowalk.hardware.loop.LOG_NAMES``)
-TEXT_COLUMNS = frozenset({"phase", "safety", "trip", "trip_joint"})
+TEXT_COLUMNS = frozenset({"phase", "safety", "trip", "trip_joint", "command"})
 #: the bit of ``Trip.SENSOR_NAN`` (7) in a run log's ``fired`` column
 SENSOR_NAN_BIT = 1 << 7
 _JOINT_STATE = ("q", "dq", "tau")  # with t: the measured state of each joint
