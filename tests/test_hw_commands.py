@@ -1,0 +1,267 @@
+"""Commands during a session: the walk's changes are continuous and bounded, the state machine
+accepts and refuses by its table, and a scripted session on the sim backend ends standing.
+
+The walk (hardware/walk.py) is checked against its own closed forms: with nothing changed it is
+the plan bit for bit; across a change its ``dq`` is the time derivative of its ``q`` (and ``ddq``
+of ``dq``) to the accuracy of a central difference, and after the change it is the new path at
+the new speed. The closed-loop runs use PD on the MuJoCo plant on a virtual clock."""
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from exowalk.config import ExowalkConfig
+from exowalk.control.pd import PDController
+from exowalk.hardware.backends import open_backend
+from exowalk.hardware.commands import COMMANDS, CommandBook, ScriptedCommands
+from exowalk.hardware.log import read_log
+from exowalk.hardware.loop import RealtimeLoop
+from exowalk.hardware.realtime import VirtualClock
+from exowalk.hardware.session import DONE, GAIT, RAMP, STANDING, Session
+from exowalk.hardware.walk_setup import make_walk, speed_limit
+from exowalk.joints import columns
+from exowalk.planning import plan_gait
+from exowalk.planning.stopping import StopTable
+from exowalk.reference import Reference
+
+DT = 0.001
+
+
+@pytest.fixture(scope="module")
+def planned():
+    cfg = ExowalkConfig()
+    plan = plan_gait(cfg)
+    stops = StopTable(plan, cfg, plan.trajectory)
+    return cfg, plan, stops
+
+
+def _walk(planned):
+    cfg, plan, stops = planned
+    return make_walk(cfg, plan.trajectory, stops, plan)
+
+
+def _run(w, t0: float, t1: float):
+    """Sample the walk every tick from t0 to t1: (t, q, dq, ddq, tau)."""
+    ts = np.arange(int(round(t0 / DT)), int(round(t1 / DT))) * DT
+    r = Reference()
+    out = np.empty((len(ts), 3, 6))
+    tau = np.empty(len(ts))
+    for i, t in enumerate(ts):
+        tau[i] = w.sample_into(float(t), r)
+        out[i] = r.q, r.dq, r.ddq
+    return ts, out[:, 0], out[:, 1], out[:, 2], tau
+
+
+# -- the walk ---------------------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(t=st.floats(0.0, 60.0))
+def test_with_nothing_changed_the_walk_is_the_plan_bit_for_bit(planned, t):
+    w = _walk(planned)
+    traj = planned[1].trajectory
+    a, b = Reference(), Reference()
+    tau = w.sample_into(t, a)
+    traj.sample_into(t, b)
+    assert tau == t
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.dq, b.dq) and np.array_equal(a.ddq, b.ddq)
+    assert a.phase == b.phase
+
+
+@pytest.mark.parametrize("command", ["faster", "slower", "longer", "shorter"])
+def test_a_change_is_continuous_and_ends_on_the_new_path_at_the_new_speed(planned, command):
+    cfg, plan, _ = planned
+    w = _walk(planned)
+    r = Reference()
+    w.sample_into(6.0, r)
+    ok, why, tau_b = w.request(command)
+    assert ok, why
+    assert tau_b > 6.0 and tau_b == w.next_boundary(6.0)
+    ts, q, dq, ddq, tau = _run(w, 6.0 + DT, tau_b + 2.0 * plan.trajectory.period)
+    # the derivatives are those of the angles (central differences, interior samples), as
+    # accurately as the plan's own (its landings have kinks in ddq): within twice its error
+    base = plan.trajectory
+    bq, bdq, bddq = base.q[int(6 / DT):], base.dq[int(6 / DT):], base.ddq[int(6 / DT):]
+    e_dq = np.abs((bq[2:] - bq[:-2]) / (2 * DT) - bdq[1:-1]).max()
+    e_ddq = np.abs((bdq[2:] - bdq[:-2]) / (2 * DT) - bddq[1:-1]).max()
+    assert np.abs((q[2:] - q[:-2]) / (2 * DT) - dq[1:-1]).max() <= 2.0 * e_dq
+    assert np.abs((dq[2:] - dq[:-2]) / (2 * DT) - ddq[1:-1]).max() <= 2.0 * e_ddq
+    # no step in angle or speed from one tick to the next beyond what the plan itself has
+    plan_step = np.abs(np.diff(base.dq[int(6 / DT):], axis=0)).max()
+    assert np.abs(np.diff(dq, axis=0)).max() <= plan_step * 1.5 + 1e-9
+    # after the step the change was walked over: the new path at the new speed
+    assert not w.blending and w.pending is None
+    rate = {"faster": 1 + cfg.hardware.adjust.speed_step, "slower": 1 / (1 + cfg.hardware.adjust.speed_step)}
+    assert w.rate == pytest.approx(rate.get(command, 1.0))
+    j = {"longer": 1, "shorter": -1}.get(command, 0)
+    assert w.step == j
+    want = Reference()
+    w._path(j, float(tau[-1]), want)
+    assert np.allclose(q[-1], want.q, atol=1e-12)
+    assert np.allclose(dq[-1], want.dq * w.rate, atol=1e-12)
+
+
+def test_one_change_at_a_time_and_the_bounds_are_refused_with_the_reason(planned):
+    cfg, _, _ = planned
+    w = _walk(planned)
+    r = Reference()
+    w.sample_into(6.0, r)
+    assert w.request("faster")[0]
+    ok, why, _ = w.request("slower")
+    assert not ok and "one per step" in why
+    # walk faster until a bound: the drive (the knee) or hardware.adjust.speed_max, never beyond
+    t = 6.0
+    refused = ""
+    for _ in range(12):
+        t = w.next_boundary(w.tau) / w.rate + 4.0 * w.D  # well past the change
+        _run(w, t, t + 0.002)
+        ok, why, _ = w.request("faster")
+        if not ok:
+            refused = why
+            break
+    assert refused, "faster was never refused"
+    peak = w.variants[w.step].peak * w.rate
+    assert np.all(peak <= speed_limit(cfg) * (1 + 1e-6))
+    assert "rad/s" in refused or "speed_max" in refused
+
+
+def test_an_unplannable_or_out_of_range_step_is_refused_naming_why(planned):
+    cfg, plan, stops = planned
+    c = cfg.model_copy(deep=True)
+    c.hardware.adjust.step_max = 1.0
+    w = make_walk(c, plan.trajectory, stops, plan)
+    w.sample_into(6.0, Reference())
+    ok, why, _ = w.request("longer")
+    assert not ok and "step_min/step_max" in why
+
+
+# -- the state machine ---------------------------------------------------------------------------
+def _session(planned, wait: bool) -> Session:
+    cfg, plan, stops = planned
+    ses = Session(cfg.hardware, plan.trajectory, stops, wait=wait, walk=_walk(planned))
+    ses.start(plan.trajectory.q[0])
+    return ses
+
+
+def _tick(ses: Session, t0: float, t1: float) -> float:
+    r = Reference()
+    t = t0
+    while t < t1:
+        ses.reference(t, r)
+        ses.torque_scale(t)
+        if ses.needs_plan:  # what the loop does in the slack
+            ses.prepare()
+        t = round(t + DT, 9)
+    return t
+
+
+def test_the_state_table(planned):
+    ses = _session(planned, wait=True)
+    assert ses.phase == RAMP
+    for name in ("faster", "slower", "longer", "shorter"):
+        assert not ses.command(name, "test", 0.1).accepted  # not while ramping
+    t = _tick(ses, 0.0, 2.5)
+    assert ses.phase == STANDING  # a waiting session ends its ramp standing
+    assert not ses.command("faster", "test", t).accepted
+    assert ses.command("start", "test", t).accepted
+    t = _tick(ses, t, 4.0)
+    assert ses.phase == GAIT
+    assert not ses.command("start", "test", t).accepted
+    e = ses.command("faster", "test", t)
+    assert e.accepted and e.effect_t is None
+    t = _tick(ses, t, 12.0)
+    assert e.effect_t is not None and e.effect_t > e.t
+    assert ses.command("stop", "test", t).accepted
+    assert not ses.command("slower", "test", t).accepted  # a stop is under way
+    t = _tick(ses, t, 25.0)
+    assert ses.phase == STANDING
+    assert ses.command("start", "test", t).accepted  # walk again
+    t = _tick(ses, t, 30.0)
+    assert ses.phase == GAIT and ses.walks == 2
+    assert ses.command("stop", "test", t).accepted
+    t = _tick(ses, t, 45.0)
+    assert ses.phase == STANDING
+    assert ses.command("stop", "test", t).accepted  # standing -> fade
+    t = _tick(ses, t, 47.0)
+    assert ses.phase == DONE
+    assert not ses.command("start", "test", t).accepted
+    assert ses.command("estop", "test", t).accepted  # always (the supervisor's)
+    book = ses.book.summary()
+    assert book["accepted"] + book["refused"] == len(book["entries"])
+
+
+def test_a_burst_of_commands_is_refused_and_counted_without_growing_without_bound():
+    book = CommandBook(limit=100)
+    for i in range(1000):
+        book.add(COMMANDS[i % len(COMMANDS)], "burst", i * 1e-3, "gait", i == 0, "" if i == 0 else "busy")
+    s = book.summary()
+    assert len(s["entries"]) == 100 and s["not_stored"] == 900
+    assert s["accepted"] == 1 and s["refused"] == 999
+
+
+@settings(max_examples=30, deadline=None)
+@given(times=st.lists(st.floats(0.0, 100.0), min_size=0, max_size=20), names=st.data())
+def test_a_script_hands_each_command_once_at_its_time_in_order(times, names):
+    class C:
+        def __init__(self, at_s, command):
+            self.at_s, self.command = at_s, command
+
+    items = [C(t, names.draw(st.sampled_from(COMMANDS))) for t in times]
+    src = ScriptedCommands(items)
+    got = []
+    for k in range(0, 101001, 250):
+        t = k * 1e-3
+        got += [(t, n) for n in src.poll(t)]
+    assert [n for _, n in got] == [c.command for c in sorted(items, key=lambda c: c.at_s)]
+    for (t, _), c in zip(got, sorted(items, key=lambda c: c.at_s)):
+        assert c.at_s <= t + 1e-12 < c.at_s + 0.25 + 1e-9
+    assert src.done
+
+
+# -- a scripted session, closed loop --------------------------------------------------------------
+def _scripted(tmp_path, script, duration=None, controller=None):
+    cfg = ExowalkConfig.model_validate({"hardware": {"commands": script, "hold_time": 1.0, "stop_fade": 0.1,
+                                                     "realtime": False}})
+    plan = plan_gait(cfg)
+    traj = plan.trajectory
+    stops = StopTable(plan, cfg, traj)
+    bus = open_backend("sim", cfg, q0=np.zeros(6))
+    try:
+        loop = RealtimeLoop(cfg.hardware, bus, controller or PDController(cfg.control.pd), traj, tmp_path,
+                            duration=duration, install_signals=False, stops=stops, clock=VirtualClock(),
+                            sources=[ScriptedCommands(cfg.hardware.commands)], walk=make_walk(cfg, traj, stops, plan))
+        res = loop.run()
+    finally:
+        bus.close()
+    return cfg, res, json.loads((tmp_path / "session.json").read_text()), read_log(tmp_path / "log.csv")
+
+
+@pytest.mark.slow
+def test_a_scripted_session_walks_changes_stops_walks_again_and_ends_standing(tmp_path):
+    script = [{"at_s": 3.0, "command": "start"}, {"at_s": 7.0, "command": "slower"},
+              {"at_s": 12.0, "command": "shorter"}, {"at_s": 12.1, "command": "faster"},
+              {"at_s": 18.0, "command": "stop"}, {"at_s": 27.0, "command": "start"},
+              {"at_s": 31.0, "command": "longer"}, {"at_s": 38.0, "command": "stop"}]
+    cfg, res, rep, d = _scripted(tmp_path, script)
+    assert res.safety == "ok" and res.trip == "none", res.timing["events"]
+    assert list(dict.fromkeys(d.phase))[-2:] == ["fade", "done"]
+    assert rep["walks"] == 2 and rep["started"] == "standing"
+    entries = rep["commands"]["entries"]
+    assert [e["command"] for e in entries] == [s["command"] for s in script]
+    refused = [e for e in entries if not e["accepted"]]
+    assert [e["command"] for e in refused] == ["faster"] and "one per step" in refused[0]["reason"]
+    # every accepted change takes effect within one step (plan time T/2 at the slowest speed)
+    step_s = 0.5 * cfg.gait.stretch * 2 * cfg.gait.step.T_S / cfg.hardware.adjust.speed_min
+    for e in entries:
+        if e["accepted"] and e["command"] != "stop":
+            assert e["effect_t"] is not None and 0.0 <= e["effect_t"] - e["t"] <= step_s, e
+    # the log's command column holds each command on its own tick
+    cmds = d[d.command != "none"]
+    assert list(cmds.command) == [s["command"] for s in script]
+    assert np.allclose(cmds.t.to_numpy(), [s["at_s"] for s in script], atol=1.5e-3)
+    # standing before the start: the reference holds the plan's first pose
+    before = d[(d.t > 2.5) & (d.t < 3.0)]
+    assert (before.phase == "standing").all()
+    assert np.abs(before[columns("dqd")].to_numpy()).max() == 0.0
+    assert np.isfinite(d[columns("tau")].to_numpy()).all()
