@@ -47,7 +47,9 @@ state        accepts                             does
 ``gait``     ``faster`` ``slower`` ``longer``    the next step boundary on (:mod:`~exowalk.hardware.walk`)
              ``shorter``
              ``stop``                            the stopping step at the next step boundary
-``stopping`` ``stop``                            fade at once (a second request)
+``stopping`` ``stop`` (SIGINT, SIGTERM)             fade at once (a second request); from any other
+                                                 source refused: a double press does not drop the
+                                                 torque mid-step
 any          ``estop``                           the supervisor's e-stop (the loop's)
 ============ =================================== =============================================
 
@@ -78,6 +80,7 @@ PHASES = ["ramp", "gait", "stopping", "standing", "fade", "done"]
 RAMP, GAIT, STOPPING, STANDING, FADE, DONE = range(6)
 RAMP_PEAK = 1.875  # max ds/du of the quintic: the ramp's peak speed is RAMP_PEAK |delta| / T
 RESTART_MIN = 0.5  # [s] shortest ramp back onto the plan's first pose when walking again
+SIGNAL_SOURCES = ("SIGINT", "SIGTERM")  # a second stop from these fades at once, mid-step (the operator's)
 __all__ = ["PHASES", "RAMP", "GAIT", "STOPPING", "STANDING", "FADE", "DONE", "Session", "smoothstep",
            "step_boundaries"]
 
@@ -212,7 +215,8 @@ class Session:
             return False, f"{PHASES[m]}: start again once standing"
         # faster, slower, longer, shorter
         if m != GAIT or self.stop_pending:
-            return False, f"{name} is taken while walking, not in {PHASES[m] if not self.stop_pending else 'a stop'}"
+            where = "a stop into standing" if m == GAIT else PHASES[m]
+            return False, f"{name} is taken while walking, not in {where}"
         ok, why, _ = self.walk.request(name)
         return ok, why
 
@@ -224,6 +228,9 @@ class Session:
             return True, "fade (the harness's stop)"
         m = self.motion
         walking = m == GAIT or (m == RAMP and (self.walks or self.start_pending or not self.wait))
+        if self.stop_pending and m != STANDING and reason not in SIGNAL_SOURCES:
+            self.requests -= 1
+            return False, "already stopping into standing (a stop in standing ends the session)"
         if walking and not self.stop_pending:
             self.stop_pending = True
             self.start_pending = False
