@@ -14,6 +14,7 @@ flexion -21..99 deg, hip ab/adduction -18.5..16 deg, knee -5..112 deg.
 from __future__ import annotations
 
 import math
+import re
 from typing import Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
@@ -219,9 +220,11 @@ class AdjustConfig(StrictModel):
     speed_step: float = Field(0.1, gt=0.0, le=0.5, description="each faster/slower multiplies the speed by 1 +- this")
     speed_min: float = Field(0.6, gt=0.0, le=1.0, description="slowest walking speed, a share of the plan's")
     speed_max: float = Field(1.4, ge=1.0, le=3.0, description="fastest walking speed, a share of the plan's")
-    step_step: float = Field(0.1, gt=0.0, le=0.5, description="each longer/shorter changes the step length by this share")
+    step_step: float = Field(0.1, gt=0.0, le=0.5,
+                             description="each longer/shorter changes the step length by this share")
     step_min: float = Field(0.5, gt=0.0, le=1.0, description="shortest step, a share of the plan's step length")
-    step_max: float = Field(1.3, ge=1.0, le=2.0, description="longest step, a share of the plan's (the planner's reach may bound it)")
+    step_max: float = Field(1.3, ge=1.0, le=2.0,
+                            description="longest step, a share of the plan's (the planner's reach may bound it)")
 
     @model_validator(mode="after")
     def _order(self) -> "AdjustConfig":
@@ -239,8 +242,8 @@ class ButtonsConfig(StrictModel):
         "lhp", description="the joint whose drive the buttons are wired to"
     )
     bits: dict[str, int] = Field(
-        default_factory=lambda: {"start": 16, "stop": 17, "faster": 18, "slower": 19},
-        description="command -> bit of 0x60FD (bits 16-31 are the manufacturer's inputs)",
+        default_factory=lambda: {"start": 17, "stop": 18, "faster": 19, "slower": 20},
+        description="command -> bit of 0x60FD (bits 16-31 are the manufacturer's inputs; 16 is the e-stop input)",
     )
     debounce_ms: float = Field(20.0, ge=0.0, le=1000.0, description="a press must hold this long to count [ms]")
 
@@ -253,8 +256,45 @@ class ButtonsConfig(StrictModel):
                 raise ValueError(f"unknown command {name!r}; known: {', '.join(known)}")
             if not 0 <= int(bit) <= 31:
                 raise ValueError(f"bit of {name!r} must be 0..31 (0x60FD is 32 bits), got {bit}")
+            if int(bit) == 16 and name != "estop":
+                raise ValueError(f"bit 16 is the drive's e-stop input (it e-stops the loop); {name!r} needs another")
         if len(set(v.values())) != len(v):
             raise ValueError(f"two commands share a bit: {v}")
+        return v
+
+
+_GAMEPAD_CODE = re.compile(r"^(?:(?:BTN|KEY)_[A-Z0-9_]+|ABS_HAT[0-3][XY][+-]|[0-9]{1,3})$")
+
+
+class GamepadConfig(StrictModel):
+    """A gamepad through Linux evdev (``[hardware.gamepad]``; the optional extra
+    ``exowalk[gamepad]``; exowalk.hardware.inputs). A code is an evdev key or button name
+    (``BTN_SOUTH``: the bottom face button, A on an Xbox pad, cross on a PlayStation one;
+    ``BTN_TL``/``BTN_TR`` the shoulder buttons; ``BTN_MODE`` the centre one), a key's number
+    (``"304"``), or one direction of a hat, the d-pad: ``ABS_HAT0Y-`` up, ``ABS_HAT0Y+`` down,
+    ``ABS_HAT0X-`` left, ``ABS_HAT0X+`` right. ``evtest`` shows a device's codes."""
+
+    enabled: bool = Field(False, description="read commands from a gamepad")
+    device: str = Field(
+        "", description="/dev/input/eventN, or the device's name (or a part of it); empty: the first device "
+        "with gamepad buttons"
+    )
+    buttons: dict[str, str] = Field(
+        default_factory=lambda: {"BTN_SOUTH": "start", "BTN_EAST": "stop", "BTN_TR": "faster", "BTN_TL": "slower",
+                                 "ABS_HAT0Y-": "longer", "ABS_HAT0Y+": "shorter", "BTN_MODE": "estop"},
+        description="evdev code -> command (a press gives the command once; releases and key repeats nothing)",
+    )
+
+    @field_validator("buttons")
+    @classmethod
+    def _codes(cls, v: dict[str, str]) -> dict[str, str]:
+        known = ("start", "stop", "faster", "slower", "longer", "shorter", "estop")
+        for code, name in v.items():
+            if not _GAMEPAD_CODE.match(code) or (code.isdigit() and int(code) > 0x2FF):
+                raise ValueError(f"{code!r} is not an evdev code (BTN_SOUTH, KEY_SPACE, a key number up to 767, "
+                                 "or a hat direction such as ABS_HAT0Y-)")
+            if name not in known:
+                raise ValueError(f"unknown command {name!r} for {code}; known: {', '.join(known)}")
         return v
 
 
@@ -310,6 +350,7 @@ class HardwareConfig(StrictModel):
     )
     adjust: AdjustConfig = Field(default_factory=AdjustConfig)
     buttons: ButtonsConfig = Field(default_factory=ButtonsConfig)
+    gamepad: GamepadConfig = Field(default_factory=GamepadConfig)
     live: LiveConfig = Field(default_factory=LiveConfig)
     sim_faults: list[SimFault] = Field(
         default_factory=list, description="fault drills on the sim backend and the simulated CAN drives"

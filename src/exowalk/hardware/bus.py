@@ -32,7 +32,10 @@ class JointState:
     supervisor counts the stale cycles between them);
     ``fault[j]`` when its drive reports a fault; ``alive[j]`` when its drive is heard from
     (heartbeat); ``enabled[j]`` when it is in *Operation enabled*; ``estop`` is the bus's
-    e-stop input (e.g. a drive digital input).
+    e-stop input (e.g. a drive digital input); ``inputs[j]`` the raw digital inputs of joint
+    ``j``'s drive (CiA-402 0x60FD, 32 bits: 0 lower limit, 1 upper limit, 2 home, 16-31 the
+    manufacturer's inputs, 16 the e-stop input), as the last sample brought them (0 on a bus
+    without drive inputs: ``sim``).
     """
 
     q: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))
@@ -45,6 +48,18 @@ class JointState:
     enabled: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS, dtype=bool))
     estop: bool = False
     error_code: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS, dtype=np.int64))
+    inputs: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS, dtype=np.uint32))
+
+
+@runtime_checkable
+class InputWatch(Protocol):
+    """Something that wants every sample of the drives' digital inputs (the crutch buttons'
+    debounce, :class:`exowalk.hardware.inputs.ButtonCommands`). A bus with drive inputs calls
+    ``sample(state.inputs)`` at the end of each ``read``, on the loop's thread, once per
+    cycle: it must be quick and must not raise."""
+
+    def sample(self, inputs: np.ndarray) -> None:
+        ...
 
 
 @runtime_checkable
@@ -79,7 +94,8 @@ class MockBus:
 
     Fault hooks (for the tests): ``nan_joint``, ``freeze_joint`` (stuck encoder),
     ``jump(j, dq)`` (a jump of the reading), ``stale_joint`` (no fresh sample),
-    ``drive_fault_joint``, ``lost_joint`` (heartbeat lost), ``estop_input``.
+    ``drive_fault_joint``, ``lost_joint`` (heartbeat lost), ``estop_input``; ``inputs`` (one
+    0x60FD word per joint: set bits to press a drive's digital inputs) and ``watch_inputs``.
     """
 
     name = "mock"
@@ -105,12 +121,18 @@ class MockBus:
         self.drive_fault_joint: int | None = None
         self.lost_joint: int | None = None
         self.estop_input = False
+        self.inputs = np.zeros(N_JOINTS, dtype=np.uint32)  # the drives' digital inputs 0x60FD
+        self.input_watch: InputWatch | None = None
         self._jump = np.zeros(N_JOINTS)
         self._frozen = np.zeros(N_JOINTS)
 
     # -- fault hooks ----------------------------------------------------------------------
     def jump(self, j: int, dq: float) -> None:
         self._jump[j] += dq
+
+    def watch_inputs(self, watch: InputWatch | None) -> None:
+        """``watch.sample(state.inputs)`` after every read (None: no more)."""
+        self.input_watch = watch
 
     # -- JointBus -------------------------------------------------------------------------
     def open(self) -> None:
@@ -147,6 +169,9 @@ class MockBus:
             out.error_code[self.drive_fault_joint] = 0x2310
         if self.lost_joint is not None:
             out.alive[self.lost_joint] = False
+        out.inputs[:] = self.inputs
+        if self.input_watch is not None:
+            self.input_watch.sample(out.inputs)
         return out
 
     def write(self, tau: np.ndarray) -> None:

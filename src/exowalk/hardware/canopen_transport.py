@@ -25,10 +25,19 @@ With ``hardware.realtime`` the CAN receive thread (and the simulated drives' thr
 SCHED_FIFO five below the loop's priority: a TPDO that waits for a starved thread is a stale
 sample.
 
-Bus load: one cycle is 6 RPDOs (5 data bytes), 1 SYNC and 12 TPDOs (8 bytes), about 2100
-bits with worst-case stuffing, i.e. 2.1 ms at 1 Mbit/s: **a single 1 Mbit/s CAN bus cannot
-carry six drives at 1 kHz** (see :func:`bus_load`). On real CAN, use a 2.5-4 ms period, drop
-TPDO2, or split the joints over two buses; the paper's EtherCAT does not have this limit.
+Digital inputs 0x60FD ride in TPDO2 beside the velocity (32 + 32 bits: the PDO is full, as
+TPDO1 is): the e-stop input (bit 16) sets ``JointState.estop``, and every joint's word is
+``JointState.inputs`` (the crutch buttons, :mod:`exowalk.hardware.inputs`); a read hands
+them to the bus's input watcher (:meth:`~exowalk.hardware.cia402_host.CiA402Host.watch_inputs`).
+They cost no frame of their own: :func:`bus_load` counts TPDO2 whole.
+
+Bus load: one cycle is 6 RPDOs (5 data bytes), 1 SYNC and 12 TPDOs (8 bytes), 2305 bits with
+worst-case stuffing (:func:`frame_bits`: 105, 55 and 135 bits a frame), i.e. 2.3 ms at
+1 Mbit/s: **a single 1 Mbit/s CAN bus cannot carry six drives at 1 kHz** (see
+:func:`bus_load`). On real CAN, use a >= 3.3 ms period (70 % load), or split the joints over
+two buses; dropping TPDO2 (``bus_load(..., tpdo2=False)``: 1495 bits) would lose the
+velocity and the digital inputs (the e-stop input and the buttons) with it. The paper's
+EtherCAT does not have this limit.
 """
 
 from __future__ import annotations
@@ -284,6 +293,7 @@ class CanopenBus(CiA402Host):
         out.fault |= self._emcy != 0  # or an EMCY not yet reset (it comes without waiting for a SYNC)
         out.error_code[:] = np.where(out.fault, self._emcy, 0)
         out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
+        self._read_inputs(out)
         return out
 
     def inject_drill(self, kind: str, joint: int, count: int, glitch: float) -> None:
@@ -294,6 +304,16 @@ class CanopenBus(CiA402Host):
         counts = int(round(glitch / abs(self.scaling.rad_per_count[joint])))
         self.sim.inject(self.ids[joint], {"drop_frames": "drop_tpdo"}.get(kind, kind), count, size=counts,
                         at_sync=self.syncs_sent + 1)  # the answer to the next SYNC is the first hit
+
+    def press_input(self, joint: int, bit: int, hold_s: float, after_s: float = 0.0) -> None:
+        """Press digital input ``bit`` (0x60FD) of ``joint``'s simulated drive: from the SYNC
+        ``after_s`` [s] after the next one, held ``hold_s`` [s] (whole periods, at least one).
+        A crutch button for the tests and rehearsals (:mod:`exowalk.hardware.inputs`)."""
+        if self.sim is None:
+            raise ExowalkError("hardware.buttons", "pressing a drive's input needs the simulated drives "
+                               "(interface 'virtual')")
+        start = self.syncs_sent + 1 + int(round(after_s / self.period))
+        self.sim.press(self.ids[joint], bit, max(1, int(round(hold_s / self.period))), at_sync=start)
 
     @property
     def _pause(self) -> float:

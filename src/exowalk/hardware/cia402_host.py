@@ -10,6 +10,11 @@ operation. The state machine itself is ``exowalk.hardware.cia402``.
 The process image has one entry per *axis*: the six joints first, then any axes the host
 only holds (``extra_axes``, e.g. the paper's two hip yaw joints, held at zero position by
 their drives); every axis goes through the state machine together.
+
+Digital inputs: each transport brings every axis's 0x60FD into ``_di`` (CANopen: TPDO2,
+EtherCAT: the TxPDO) and a ``read`` ends with :meth:`CiA402Host._read_inputs`: the joints'
+words into ``JointState.inputs``, then the watcher's ``sample`` (the crutch buttons'
+debounce, :mod:`exowalk.hardware.inputs`), once per cycle on the loop's thread.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import numpy as np
 
 from exowalk.config.hardware import HardwareConfig
 from exowalk.hardware import cia402 as c4
+from exowalk.hardware.bus import InputWatch, JointState
 from exowalk.joints import JOINTS, N_JOINTS
 
 
@@ -42,6 +48,18 @@ class CiA402Host:
         self._permille = np.zeros(n, dtype=np.int64)  # target torques [per mille]
         self._state_cw = c4.CW_ENABLE_OPERATION
         self._permille_joints = self._permille[:N_JOINTS]  # a view: the joints' torques
+        self._di_joints = self._di[:N_JOINTS]  # a view: the joints' digital inputs
+        self.input_watch: InputWatch | None = None
+
+    def watch_inputs(self, watch: InputWatch | None) -> None:
+        """``watch.sample(state.inputs)`` at the end of every read (None: no more)."""
+        self.input_watch = watch
+
+    def _read_inputs(self, out: JointState) -> None:
+        """The joints' digital inputs 0x60FD into ``out.inputs``, then to the watcher."""
+        out.inputs[:] = self._di_joints
+        if self.input_watch is not None:
+            self.input_watch.sample(out.inputs)
 
     def _exchange(self) -> None:  # pragma: no cover - each transport defines it
         raise NotImplementedError

@@ -268,6 +268,7 @@ class EthercatBus(CiA402Host):
                 if self._fault_all[i]:
                     out.error_code[j] = self._err[i]
         out.estop = bool(((self._di & c4.DI_ESTOP) != 0).any())
+        self._read_inputs(out)
         return out
 
     def write(self, tau: np.ndarray) -> None:

@@ -24,6 +24,12 @@ samples read ``size`` counts off); the last two can be keyed to a SYNC's number,
 drill hits the cycle it names whatever the threads' timing. A drive in Operation enabled whose SYNC stops for
 ``sync_timeout`` periods faults by itself (0x8700): the drive-side watchdog on the host.
 
+Digital inputs (0x60FD, sent in TPDO2 as the host maps it): :meth:`SimDrive.set_input` sets or
+clears one bit now or at a SYNC's number, :meth:`SimDrive.press` holds one for a number of
+SYNCs (a crutch button pressed and let go, :mod:`exowalk.hardware.inputs`). An input keyed to
+SYNC ``n`` is in the TPDOs that answer SYNC ``n`` (the host's ``n``-th: the host counts the
+SYNCs it sends, the drive those it received, from the node's start).
+
 :class:`SimDriveNetwork` serves several drives on one bus with one thread; ``stop()`` joins
 it and shuts the bus down (use it as a context manager).
 """
@@ -142,6 +148,7 @@ class SimDrive:
         self.sync_count = 0
         self.rpdo_count = 0
         self.history: list[int] = []  # every state the drive went through
+        self._input_events: list[tuple[int, int, bool]] = []  # (SYNC number, bit mask, set), in order
         self._update_statusword()
         self._emit(0x700 + self.id, bytes([NMT_BOOT]))
 
@@ -170,6 +177,34 @@ class SimDrive:
             self.glitch_n, self.glitch_counts = n, size
         else:
             raise ValueError(f"unknown fault {fault!r}")
+
+    def set_input(self, bit: int, on: bool, at_sync: int | None = None) -> None:
+        """Set (``on``) or clear digital input ``bit`` (0..31) of 0x60FD: now, or at the SYNC
+        numbered ``at_sync``, before that SYNC's TPDOs go out."""
+        if not 0 <= bit <= 31:
+            raise ValueError(f"0x60FD has bits 0..31, got {bit}")
+        if at_sync is None or at_sync <= self.sync_count:
+            self._apply_input(1 << bit, on)
+            return
+        self._input_events.append((int(at_sync), 1 << bit, bool(on)))
+        self._input_events.sort(key=lambda e: e[0])  # stable: same-SYNC events keep their order
+
+    def press(self, bit: int, syncs: int, at_sync: int | None = None) -> None:
+        """Digital input ``bit`` set from the SYNC ``at_sync`` (default: the next) for ``syncs``
+        SYNCs, then cleared: a button held ``syncs`` periods."""
+        start = self.sync_count + 1 if at_sync is None else int(at_sync)
+        self.set_input(bit, True, start)
+        self.set_input(bit, False, start + max(int(syncs), 1))
+
+    def _apply_input(self, mask: int, on: bool) -> None:
+        di = self.od[(0x60FD, 0)]
+        self.od[(0x60FD, 0)] = (di | mask) if on else (di & ~mask & 0xFFFFFFFF)
+
+    def _due_inputs(self) -> None:
+        ev = self._input_events
+        while ev and ev[0][0] <= self.sync_count:
+            _, mask, on = ev.pop(0)
+            self._apply_input(mask, on)
 
     def _fault(self, code: int) -> None:
         if self.state in (FRA, FAULT):
@@ -341,6 +376,8 @@ class SimDrive:
         (without, the caller steps the joints and calls :meth:`send_tpdos`)."""
         self.last_sync = now
         self.sync_count += 1
+        if self._input_events:
+            self._due_inputs()
         if self.nmt != NMT_OPERATIONAL:
             return
         for n, data in sorted(self._pending_rpdo.items()):
@@ -551,6 +588,16 @@ class SimDriveNetwork:
         """Inject a fault into one drive (thread-safe)."""
         with self._lock:
             self.drives[node_id].inject(fault, n, size, at_sync)
+
+    def set_input(self, node_id: int, bit: int, on: bool, at_sync: int | None = None) -> None:
+        """:meth:`SimDrive.set_input` on one drive (thread-safe)."""
+        with self._lock:
+            self.drives[node_id].set_input(bit, on, at_sync)
+
+    def press(self, node_id: int, bit: int, syncs: int, at_sync: int | None = None) -> None:
+        """:meth:`SimDrive.press` on one drive (thread-safe)."""
+        with self._lock:
+            self.drives[node_id].press(bit, syncs, at_sync)
 
     def stop(self) -> None:
         self._stop.set()
