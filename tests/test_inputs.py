@@ -104,27 +104,30 @@ def test_one_command_per_press_held_at_least_the_debounce(case):
     st.lists(st.tuples(st.floats(0.0, 0.2), st.floats(0.0005, 0.2)), min_size=1, max_size=12),
     st.floats(0.0, 0.05), st.floats(0.0, 1.0),
 )
-def test_in_real_time_a_press_counts_when_held_debounce_plus_a_period_and_never_below(presses, debounce, phase):
-    """Presses of real durations D, sampled every P = 1 ms from a random phase: one command for
-    each D >= debounce + P, none for any D < debounce, never more than one a press."""
+def test_in_real_time_a_press_counts_when_held_a_period_past_the_debounce_and_never_within_it(
+        presses, debounce, phase):
+    """Presses of real durations D, sampled every P = 1 ms from a random phase, H P the debounce
+    in whole periods: one command for each D >= (H + 1) P, none for any D <= H P (so none for
+    D <= debounce), never more than one a press."""
     P = 0.001
     cfg = ButtonsConfig(enabled=True, joint="rkp", bits={"faster": 21}, debounce_ms=debounce * 1e3)
     bus = MockBus(P)
     src = ButtonCommands(bus, cfg)
+    H = src.debounce.hold
+    assert H == hold_samples(debounce, P) and (H - 1) * P < debounce <= H * P + 1e-12
     spans, t = [], 0.01 + phase * P
     for hold, gap in presses:  # (press duration, release after it)
         spans.append((t, t + hold))
         t += hold + gap + P  # a release lasts at least one sample
     j, state = INDEX["rkp"], JointState()
-    n = int(t / P) + 2
-    for k in range(n):
+    for k in range(int(t / P) + 2):
         tk = k * P
         bus.inputs[j] = (1 << 21) if any(a <= tk < b for a, b in spans) else 0
         bus.read(state)
     got = src.poll(t)
     assert set(got) <= {"faster"}
-    sure = sum(b - a >= debounce + P - 1e-12 for a, b in spans)
-    possible = sum(b - a >= debounce - 1e-12 for a, b in spans)
+    sure = sum(b - a >= (H + 1) * P + 1e-9 for a, b in spans)
+    possible = sum(b - a > H * P - 1e-9 for a, b in spans)
     assert sure <= len(got) <= possible
 
 
@@ -417,3 +420,36 @@ def test_open_sources_opens_what_is_asked_and_closes_them_on_a_failure(fake_evde
     with pytest.raises(ExowalkError):
         open_sources(cfg, sim_like, keyboard=False)
     assert fake_evdev["/dev/input/event2"].closed  # the gamepad opened before it is closed again
+
+
+def test_the_watcher_keeps_no_memory_per_sample():
+    """It runs in every read of the 1 ms loop: idle or held, it allocates nothing that stays."""
+    import tracemalloc
+
+    bus = MockBus(0.001)
+    src = ButtonCommands(bus, ButtonsConfig(enabled=True))
+    st_ = JointState()
+    for word in (0, 1 << 17):
+        bus.inputs[0] = word
+        for _ in range(50):
+            bus.read(st_)
+        tracemalloc.start()
+        for _ in range(4000):
+            bus.read(st_)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        assert peak < 2048, (word, peak)
+    assert src.poll(4.1) == ("start",)
+
+
+def test_the_fault_drills_wrapper_passes_the_inputs_on():
+    from exowalk.hardware.faults import DrillBus
+
+    inner = MockBus(0.001)
+    bus = DrillBus(inner, ExowalkConfig().hardware, [])
+    src = ButtonCommands(bus, ButtonsConfig(enabled=True, bits={"longer": 30}, debounce_ms=0))
+    st_ = JointState()
+    bus.read(st_)
+    inner.inputs[0] = 1 << 30
+    bus.read(st_)
+    assert inner.input_watch is src and src.poll(0.0) == ("longer",)

@@ -50,13 +50,14 @@ sample (``bus.watch_inputs``: the bus calls :meth:`ButtonCommands.sample` at the
   no press until it is released, except the ``estop`` bit: an e-stop held from the start
   counts (``status`` names a bit held at start).
 
-A press of real duration ``D`` sampled every ``P`` spans ``floor(D / P)`` or
-``floor(D / P) + 1`` samples' intervals, so it counts for certain when ``D >= debounce_ms + P``
-and never when ``D < debounce_ms``. Bit 16 is the drive's e-stop input (it e-stops the loop
-through ``JointState.estop`` on every bus); ``[hardware.buttons]`` may give it only to
-``estop``. Commands fired between two polls wait in a list of at most :data:`FIRED_LIMIT`
-(further ones are counted in ``dropped``): at ``POLL_CYCLES`` = 50 and a 20 ms debounce no
-hand fills it.
+A press of real duration ``D`` sampled every ``P`` is set in at least ``floor(D / P)`` samples
+and in samples less than ``D`` apart, so it counts for certain when ``D >= (H + 1) P`` (less
+than ``debounce_ms + 2 P``) and never when ``D <= H P`` (so never when ``D <= debounce_ms``).
+
+Bit 16 is the drive's e-stop input (it e-stops the loop through ``JointState.estop`` on every
+bus); ``[hardware.buttons]`` may give it only to ``estop``. Commands fired between two polls
+wait in a list of at most :data:`FIRED_LIMIT` (further ones are counted in ``dropped``): at
+``POLL_CYCLES`` = 50 and a 20 ms debounce no hand fills it.
 """
 
 from __future__ import annotations
