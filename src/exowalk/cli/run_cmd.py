@@ -34,7 +34,8 @@ def run(
         typer.Option("--realtime/--no-realtime", help="Override hardware.realtime (affinity, SCHED_FIFO, mlockall)."),
     ] = None,
     estop_key: Annotated[
-        bool, typer.Option("--estop-key/--no-estop-key", help="On a terminal: space/e = e-stop, q = stop.")
+        bool, typer.Option("--estop-key/--no-estop-key", help="On a terminal, the keys command the session: "
+                           "s start, q stop, + / - faster / slower, ] / [ longer / shorter, space or e e-stop.")
     ] = True,
     clock: Annotated[
         str, typer.Option("--clock", help="wall (the real-time loop) or virtual (sim/mock backends only: the same "
@@ -47,8 +48,12 @@ def run(
     Writes log.csv (one row per cycle), events.jsonl (safety trips) and timing.json
     (lateness percentiles, overruns, what real-time features were granted) into --out.
     A normal stop (Ctrl-C once, SIGTERM, q, the end of --duration) finishes the current step,
-    walks a stopping step into standing and holds it for hardware.hold_time (a second request:
-    at once) before the torque fades; a second SIGINT, SIGUSR1 or space is an e-stop. A start
+    walks a stopping step into standing and holds it for hardware.hold_time (a second Ctrl-C or
+    SIGTERM: at once) before the torque fades; a second SIGINT, SIGUSR1 or space is an e-stop.
+    Commands while walking (keys, [hardware.gamepad], [hardware.buttons] on the drives' inputs,
+    a script of [[hardware.commands]]): start, stop, faster, slower, longer, shorter, estop; each
+    is accepted or refused by the session's state, and session.json holds the logbook. A
+    scripted session starts standing and ends after its last command once standing. A start
     pose outside the joint limits is refused (exit 2). Exit status 0 after a normal stop, 3
     when the run ended in a safety trip.
     """
@@ -81,18 +86,29 @@ def run(
     from exowalk.hardware.walk_setup import make_walk
 
     walk = make_walk(cfg, traj, stops, plan)  # every step length a command may ask, planned now
-    sources = [ScriptedCommands(cfg.hardware.commands)] if cfg.hardware.commands else []
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
     try:
-        folder = out_dir(out)  # the arguments, the plan, the controller and the bus are good: now the folder
-        vclock = None
-        if clock == "virtual":
-            from exowalk.hardware.realtime import VirtualClock
+        from exowalk.hardware.inputs import open_sources
 
-            vclock = VirtualClock()
-        loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
-                            stops=stops, clock=vclock, sources=sources, walk=walk)
+        sources = [ScriptedCommands(cfg.hardware.commands)] if cfg.hardware.commands else []
+        sources += open_sources(cfg, bus, keyboard=estop_key)  # keys, gamepad, crutch buttons
+        try:
+            folder = out_dir(out)  # the arguments, the plan, the controller and the bus are good: now the folder
+            vclock = None
+            if clock == "virtual":
+                from exowalk.hardware.realtime import VirtualClock
+
+                vclock = VirtualClock()
+            loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=False,
+                                stops=stops, clock=vclock, sources=sources, walk=walk)
+        except BaseException:
+            for src in sources:  # the terminal back out of cbreak mode
+                src.close()
+            raise
+        for src in sources:
+            if getattr(src, "help", ""):
+                print(src.help, file=sys.stderr)
         res = loop.run()
     finally:
         bus.close()

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import sys
 import time
@@ -219,7 +218,11 @@ class RealtimeLoop:
         if self.install_signals and _main_thread():
             for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1):
                 self._old_handlers[s] = signal.signal(s, self._on_signal)
-        self._keys = _Keys() if self.estop_key and sys.stdin.isatty() else None
+        if self.estop_key and sys.stdin.isatty() and not any(getattr(s, "name", "") == "keyboard"
+                                                               for s in self.sources):
+            from exowalk.hardware.inputs import KeyboardCommands  # the terminal's keys (cbreak, no blocking)
+
+            self.sources.append(KeyboardCommands())
         self.quiet = Quiet()
         self.quiet.__enter__()
         # a virtual clock is no timing run: at FIFO it would hold a CPU (it never sleeps)
@@ -242,8 +245,6 @@ class RealtimeLoop:
         try:
             self.bus.disable()
         finally:
-            if self._keys is not None:
-                self._keys.restore()
             for src in self.sources:
                 try:
                     src.close()
@@ -431,12 +432,6 @@ class RealtimeLoop:
 
     def _poll_sources(self) -> None:
         """Keys and command sources, in the slack: each name arrived goes to the session now."""
-        if self._keys is not None:
-            key = self._keys.poll()
-            if key == "estop":
-                self._take("estop", "key", self.t)
-            elif key == "stop":
-                self._take("stop", "key q", self.t)
         for src in self.sources:
             for name in src.poll(self.t):
                 self._take(name, src.name, self.t)
@@ -520,36 +515,3 @@ def _main_thread() -> bool:
     import threading
 
     return threading.current_thread() is threading.main_thread()
-
-
-class _Keys:
-    """The terminal in cbreak mode, read without blocking: space/``e`` e-stop, ``q`` stop."""
-
-    def __init__(self):
-        import termios
-        import tty
-
-        self.fd = sys.stdin.fileno()
-        self._old = termios.tcgetattr(self.fd)
-        self._blocking = os.get_blocking(self.fd)
-        tty.setcbreak(self.fd)
-        os.set_blocking(self.fd, False)
-
-    def poll(self) -> str:
-        try:
-            data = os.read(self.fd, 64)
-        except (BlockingIOError, InterruptedError):
-            return ""
-        except OSError:
-            return ""
-        if any(ch in data for ch in (b" ", b"e", b"E")):
-            return "estop"
-        if b"q" in data or b"Q" in data:
-            return "stop"
-        return ""
-
-    def restore(self) -> None:
-        import termios
-
-        os.set_blocking(self.fd, self._blocking)
-        termios.tcsetattr(self.fd, termios.TCSADRAIN, self._old)
