@@ -265,3 +265,42 @@ def test_a_scripted_session_walks_changes_stops_walks_again_and_ends_standing(tm
     assert (before.phase == "standing").all()
     assert np.abs(before[columns("dqd")].to_numpy()).max() == 0.0
     assert np.isfinite(d[columns("tau")].to_numpy()).all()
+
+
+@pytest.mark.slow
+def test_bad_commands_a_burst_too_fast_or_too_long_are_refused_and_nothing_trips(tmp_path):
+    """A burst of 1000 commands in one second, faster than hardware.adjust allows, steps the
+    planner cannot make (step_max 2): refused and logged; the session walks on, stops, ends."""
+    rng = np.random.default_rng(20261222)
+    names = ["faster", "slower", "longer", "shorter", "start"]
+    script = [{"at_s": 2.5, "command": "start"}]
+    script += [{"at_s": round(5.0 + i * 1e-3, 3), "command": str(rng.choice(names))} for i in range(1000)]
+    script += [{"at_s": 8.0 + 3.0 * i, "command": "faster"} for i in range(6)]
+    script += [{"at_s": 27.0 + 3.0 * i, "command": "longer"} for i in range(4)]
+    script += [{"at_s": 40.0, "command": "stop"}]
+    cfg = ExowalkConfig.model_validate({"hardware": {"commands": script, "hold_time": 1.0, "stop_fade": 0.1,
+                                                     "realtime": False,
+                                                     "adjust": {"step_max": 2.0}}})
+    plan = plan_gait(cfg)
+    traj = plan.trajectory
+    stops = StopTable(plan, cfg, traj)
+    walk = make_walk(cfg, traj, stops, plan)
+    bus = open_backend("sim", cfg, q0=np.zeros(6))
+    try:
+        res = RealtimeLoop(cfg.hardware, bus, PDController(cfg.control.pd), traj, tmp_path, duration=60.0,
+                           install_signals=False, stops=stops, clock=VirtualClock(),
+                           sources=[ScriptedCommands(cfg.hardware.commands)], walk=walk).run()
+    finally:
+        bus.close()
+    assert res.safety == "ok" and res.trip == "none", res.timing["events"]
+    rep = json.loads((tmp_path / "session.json").read_text())
+    entries = rep["commands"]["entries"]
+    assert len(entries) == len(script)
+    burst = [e for e in entries if 5.0 - 1e-9 <= e["t"] < 6.0]
+    assert len(burst) == 1000 and sum(e["accepted"] for e in burst) <= 2  # one change per step
+    reasons = " | ".join(e["reason"] for e in entries if not e["accepted"])
+    assert "speed_max" in reasons  # faster than hardware.adjust allows
+    assert "cannot be planned" in reasons or "the drives allow" in reasons  # a step too long
+    assert rep["final_phase"] == "done"
+    d = read_log(tmp_path / "log.csv")
+    assert np.abs(d[columns("dqd")].to_numpy()).max(axis=0).max() <= float(speed_limit(cfg).max()) + 1e-9

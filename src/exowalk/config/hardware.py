@@ -219,7 +219,8 @@ class AdjustConfig(StrictModel):
 
     speed_step: float = Field(0.1, gt=0.0, le=0.5, description="each faster/slower multiplies the speed by 1 +- this")
     speed_min: float = Field(0.6, gt=0.0, le=1.0, description="slowest walking speed, a share of the plan's")
-    speed_max: float = Field(1.4, ge=1.0, le=3.0, description="fastest walking speed, a share of the plan's")
+    speed_max: float = Field(1.3, ge=1.0, le=3.0, description="fastest walking speed, a share of the plan's "
+                             "(PD with the paper's gains overshoots the knee's limit at 1.33 x: docs/hardware.md)")
     step_step: float = Field(0.1, gt=0.0, le=0.5,
                              description="each longer/shorter changes the step length by this share")
     step_min: float = Field(0.5, gt=0.0, le=1.0, description="shortest step, a share of the plan's step length")
