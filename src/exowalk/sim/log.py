@@ -5,7 +5,9 @@
 ``distd_<j>`` (D_d); then each controller signal: arrays of six as ``<name>_<j>``
 (e.g. ``phi_lhp``, ``qhat2_lhp``), scalars as ``<name>``, other sizes ``<name>_<i>``.
 Angles in rad, torques in N m. ``metrics.json``: ``controller``, ``joints.<j>.mae_deg /
-rmse_deg / max_abs_deg / saturated_ticks / per_cycle``, seed, duration, limits.
+rmse_deg / max_abs_deg / saturated_ticks / per_cycle``, seed, duration, limits,
+``start_unix_s`` (the wall clock at the first tick, UNIX seconds: what ``exowalk export``
+stamps the messages from, :mod:`exowalk.io.ros`).
 
 ``fmt`` (``exowalk simulate --log-format``): ``csv`` (default) writes ``log.csv`` with the
 fast, byte-identical writer of :mod:`exowalk.io.tables` (floats ``%.10g``); ``parquet`` writes

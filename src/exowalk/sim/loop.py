@@ -394,6 +394,7 @@ def simulate(
     tick_in, tick_out = K.tick_in, K.tick_out
     bar = _progress(progress and n * dt >= 5.0, n)
     chunk = 1000
+    start_unix = time.time()  # metrics.json start_unix_s: the export stamps from it (exowalk.io.ros)
     wall0 = time.perf_counter()
     k = 0
     interrupted = False
@@ -444,6 +445,7 @@ def simulate(
         "motor": cfg.plant.drive.motor,
         "encoder_quantized": bool(cfg.plant.drive.quantize),
         "plant": plant.condition,
+        "start_unix_s": start_unix,
         **({"design": "paper" if name == "arc-paper" else cfg.control.arc.design} if name.startswith("arc") else {}),
         "phase": "clock" if clock is None else "contact",
         **({} if clock is None else {"phase_events": int(clock.events)}),
