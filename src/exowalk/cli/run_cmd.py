@@ -41,6 +41,10 @@ def run(
                           "loop, session and supervisor on simulated time, as fast as the machine goes; a rehearsal "
                           "of a session, not a timing test)")
     ] = "wall",
+    live: Annotated[
+        bool, typer.Option("--live/--no-live", help="Serve the session live on Foxglove's WebSocket protocol "
+                           "(hardware.live: 127.0.0.1:8765, 50 Hz; read-only; the live extra); prints the URL.")
+    ] = False,
 ) -> None:
     """Run plan -> controller -> safety supervisor -> bus at the fixed period; log every cycle.
 
@@ -76,10 +80,16 @@ def run(
         raise ExowalkError("--duration", "is needed with --clock virtual")
     if realtime is not None:
         cfg.hardware.realtime = realtime
+    if live:
+        from exowalk.hardware.live import require_extra
+
+        require_extra()  # before the plan: one line, at once
     traj, source, stops = _reference(cfg)
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
+    view = None
     try:
+        view = _live(cfg) if live else None  # an address taken: exit 2 before the folder
         folder = out_dir(out)  # the arguments, the plan, the controller and the bus are good: now the folder
         vclock = None
         if clock == "virtual":
@@ -87,10 +97,14 @@ def run(
 
             vclock = VirtualClock()
         loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
-                            stops=stops, clock=vclock)
+                            stops=stops, clock=vclock, telemetry=view)
         res = loop.run()
     finally:
         bus.close()
+        if view is not None:
+            view.close()
+            if view.error:
+                print(f"exowalk: note: the live view stopped during the run: {view.error}", file=sys.stderr)
     tm = res.timing
     tm["reference"] = source
     (folder / "timing.json").write_text(json.dumps(tm, indent=2, default=float) + "\n")
@@ -123,6 +137,20 @@ def run(
               f"real drives would have tripped loop_watchdog", file=sys.stderr)
     if res.safety != "ok":
         raise typer.Exit(3)
+
+
+def _live(cfg):
+    """The live view's publisher, started and listening; its URL said (exowalk.hardware.live)."""
+    from exowalk.hardware.live import LiveView
+    from exowalk.hardware.loop import LOG_NAMES
+
+    view = LiveView(cfg.hardware.live, limits=cfg.hardware.safety.torque_limit, names=LOG_NAMES,
+                    cpu=cfg.hardware.cpu).open()
+    print(f"exowalk: live view at {view.url} (Foxglove: open connection, Foxglove WebSocket); in the web app: "
+          f"{view.app_url}", file=sys.stderr)
+    if view.warning:
+        print(f"exowalk: warning: {view.warning}", file=sys.stderr)
+    return view
 
 
 def _reference(cfg):
