@@ -168,18 +168,25 @@ def test_a_client_gets_the_exports_channels_the_rows_offered_and_no_write_capabi
         lim = decoder(c.channels["/exowalk/torque_limit"])(
             wait_for(c, "/exowalk/torque_limit", lambda ns, p: True, offer)[2])
         assert list(lim.upper) == LIMITS and list(lim.lower) == [-v for v in LIMITS]
-        # a client that tries to write is refused, and the stream goes on
-        c.ws.send(json.dumps({"op": "advertise", "channels": [
-            {"id": 1, "topic": "/cmd", "encoding": "json", "schemaName": "cmd"}]}))
-        c.ws.send(json.dumps({"op": "setParameters", "parameters": [{"name": "stretch", "value": 2.0}]}))
-        c.ws.send(json.dumps({"op": "subscribeConnectionGraph"}))
-        c.ws.send(struct.pack("<BI", 0x02, 1) + b'{"command": "start"}')  # message data on that channel
+        # a client that tries to write, set, call or fetch is refused, and the stream goes on
+        for m in ({"op": "advertise", "channels": [{"id": 1, "topic": "/cmd", "encoding": "json",
+                                                     "schemaName": "cmd"}]},
+                  {"op": "setParameters", "parameters": [{"name": "stretch", "value": 2.0}]},
+                  {"op": "subscribeParameterUpdates", "parameterNames": ["stretch"]},
+                  {"op": "subscribeConnectionGraph"},
+                  {"op": "fetchAsset", "uri": "file:///etc/hostname", "requestId": 1}):
+            c.ws.send(json.dumps(m))
+        c.ws.send(struct.pack("<BI", 0x01, 1) + b'{"command": "start"}')  # message data on that channel
+        c.ws.send(struct.pack("<BIII", 0x02, 1, 1, 4) + b"json{}")  # a service call
+        refused = ("clientPublish", "parameters", "parametersSubscribe", "connection graph", "assets",
+                   "Unknown channel")
         end = time.monotonic() + 10.0
-        while len(c.status) < 3 and time.monotonic() < end:
+        while len(c.status) < len(refused) and time.monotonic() < end:
             offer()
             c.poll()
-        assert len(c.status) >= 3 and all(s["level"] == 2 for s in c.status)  # error: not supported
-        assert any("clientPublish" in s["message"] for s in c.status)
+        assert all(s["level"] == 2 for s in c.status)  # errors
+        for why in refused:
+            assert any(why in s["message"] for s in c.status), (why, c.status)
         before = k[0]
         got = wait_for(c, "/joint_states", lambda ns, p: ns > round((1.8e9 + before * 1e-3) * 1e9), offer)
         assert got is not None

@@ -400,7 +400,7 @@ def serve(argv: list[str]) -> int:
     try:
         import foxglove
 
-        foxglove.set_log_level("ERROR")
+        foxglove.set_log_level("CRITICAL")  # silent: a client's refused request is its status, not a line here
         context = foxglove.Context()
         server = foxglove.start_server(name="exowalk", host=host, port=int(port), capabilities=[], services=None,
                                        context=context, message_backlog_size=backlog(rate))
