@@ -233,6 +233,44 @@ def test_offer_never_waits_for_a_stopped_publisher_and_the_latest_row_wins(view)
         c.close()
 
 
+def test_every_command_taken_reaches_the_view_though_it_lasts_one_cycle(view):
+    """The log's command column is a one-cycle pulse; the 50 Hz sample would miss most. Each
+    command offered is sent once, in the next row published; the rows after it say none."""
+    c = Client(view.url)
+    try:
+        c.wait_channels(["/exowalk/command"])
+        c.subscribe(["/exowalk/command"])
+        dec = decoder(c.channels["/exowalk/command"])
+        names = LOG_NAMES["command"]
+        taken = ["faster", "longer", "stop"]
+        got = []
+        k = 0
+        for name in taken:
+            row = a_row(k := k + 1)
+            row[IDX["command"]] = names.index(name)
+            view.offer(row)  # one cycle with the command, then cycles without
+            t_end = time.monotonic() + 10.0
+            while time.monotonic() < t_end:
+                view.offer(a_row(k := k + 1))
+                time.sleep(0.001)
+                m = c.poll()
+                if m is not None:
+                    got.append(dec(m[2]).data)
+                    if got[-1] == name:
+                        break
+            # a few rows of none before the next command
+            n_none = len(got)
+            while len(got) < n_none + 2:
+                view.offer(a_row(k := k + 1))
+                time.sleep(0.001)
+                m = c.poll()
+                if m is not None:
+                    got.append(dec(m[2]).data)
+        assert [g for g in got if g != "none"] == taken
+    finally:
+        c.close()
+
+
 def test_a_client_that_never_reads_does_not_stall_the_others(view):
     """A raw client subscribes to every channel and never reads (its TCP buffers fill); offers
     go on and a second client still gets the newest row."""

@@ -105,6 +105,6 @@ def test_every_path_is_a_field_the_live_view_publishes(layout):
     for i, j in enumerate(JOINTS):  # what a therapist asked for, per joint
         assert {f"/joint_states.position[{i}]", f"/joint_reference.position[{i}]", f"/joint_states.effort[{i}]",
                 f"/exowalk/torque_limit.upper[{i}]", f"/exowalk/torque_limit.lower[{i}]"} <= plotted, j
-    assert {"/exowalk/phase.data", "/exowalk/safety.data", "/exowalk/trip.data"} <= plotted
+    assert {"/exowalk/phase.data", "/exowalk/safety.data", "/exowalk/trip.data", "/exowalk/command.data"} <= plotted
     rules = {r["rawValue"] for c in layout["configById"].values() for r in c.get("rules", [])}
     assert {"estop", "none"} | set(LOG_NAMES["safety"]) <= rules  # the e-stop and every safety state shown

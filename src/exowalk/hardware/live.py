@@ -11,7 +11,7 @@ thread it starts: its affinity is set before the server starts) at nice +10.
 
 **The slot: one row, a sequence lock.** A shared-memory file (``/dev/shm``) holds a header of
 int64 -- ``seq``, ``ready`` (1 listening, 2 topics advertised, -1 failed), ``port``, ``closed``,
-``ncols``, ``published`` -- an error text, and
+``ncols``, ``published``, ``latch_seq``, ``latch_val`` -- an error text, and
 one row of ``ncols`` float64 (the log row, columns in the loop's order, text columns as codes).
 ``offer(row)`` (the loop, each logged cycle) writes ``seq = s + 1`` (odd: being written), copies
 the row, writes ``seq = s + 2``: three stores, no allocation, no lock, no system call, whatever
@@ -26,7 +26,12 @@ excluded by this lock: a wrong point on a plot, never a command (the view is rea
 **Drop policy.** The slot holds the latest row only: the loop overwrites it at 1 kHz and the
 publisher takes the latest at ``hardware.live.rate_hz`` (50 Hz by default, on absolute
 deadlines; a late tick is not caught up), so the rows in between are dropped, never queued,
-and a row already published (the loop stalled or ended) is not sent again. Per client the SDK
+and a row already published (the loop stalled or ended) is not sent again. One column is a
+pulse, not a state: ``command`` holds the command taken in that cycle, for one cycle (a 1 in 20
+chance of being sampled). ``offer`` latches it (a nonzero value: ``latch_val`` then
+``latch_seq`` + 1) and the publisher sends, in that column, the last command offered since its
+previous row, else none: every command reaches the view, at most one per published row (two
+within 20 ms: the later). Per client the SDK
 queues at most ``message_backlog_size`` messages (:func:`backlog`: one second of 32 topics)
 and drops the oldest when a client reads slower; nothing reaches back to the loop.
 
@@ -63,7 +68,7 @@ import numpy as np
 from exowalk.errors import ExowalkError
 
 HEADER = 8  # int64
-SEQ, READY, PORT, CLOSED, NCOLS, PUBLISHED = range(6)
+SEQ, READY, PORT, CLOSED, NCOLS, PUBLISHED, LATCH_SEQ, LATCH_VAL = range(8)
 ERR_BYTES = 512
 OFFSET = 8 * HEADER + ERR_BYTES  # the row, float64
 MAX_COLUMNS = 4096
@@ -151,8 +156,12 @@ class LiveView:
     text column (default: the loop's ``LOG_NAMES``); ``cpu``: the loop's CPU (``hardware.cpu``;
     None: the last allowed, the loop's own rule), which the publisher keeps off."""
 
-    def __init__(self, cfg, limits=None, names: dict | None = None, cpu: int | None = None):
+    def __init__(self, cfg, limits=None, names: dict | None = None, cpu: int | None = None,
+                 latch: str = "command"):
         self.cfg = cfg
+        self.latch = latch
+        self._li = -1  # the latched column's index (-1: none)
+        self._lseq = 0
         self.limits = None if limits is None else [float(v) for v in limits]
         self.names = names
         self.cpu = cpu
@@ -236,8 +245,9 @@ class LiveView:
             from exowalk.hardware.loop import LOG_NAMES as names
         self._hdr[NCOLS] = n
         self._slot = self._row[:n]
+        self._li = columns.index(self.latch) if self.latch in columns else -1
         spec = {"columns": list(columns), "names": {c: list(v) for c, v in names.items() if c in columns},
-                "limits": self.limits}
+                "limits": self.limits, "latch": self.latch if self._li >= 0 else None}
         try:
             self.proc.stdin.write((json.dumps(spec) + "\n").encode())
             self.proc.stdin.flush()
@@ -248,13 +258,19 @@ class LiveView:
             time.sleep(0.005)
 
     def offer(self, row: np.ndarray) -> None:
-        """This cycle's row into the slot: three stores, never a wait, never an allocation."""
+        """This cycle's row into the slot: three stores (and the latch of a command), never a wait,
+        never an allocation that stays."""
         hdr = self._hdr
         s = self._seq
         hdr[0] = s + 1
         np.copyto(self._slot, row)
         hdr[0] = s + 2
         self._seq = s + 2
+        li = self._li
+        if li >= 0 and row[li] != 0.0:
+            hdr[7] = row[li]  # LATCH_VAL, then LATCH_SEQ
+            self._lseq += 1
+            hdr[6] = self._lseq
 
     @property
     def error(self) -> str:
@@ -343,6 +359,8 @@ class _Publisher:
             for topic, typ in types.items()}
         self.last = 0
         self.last_trip = 0
+        self.latch = index.get(spec.get("latch")) if spec.get("latch") else None
+        self.last_latch = 0
 
     def tick(self) -> bool:
         """Publish the latest row if it is new; True when it did."""
@@ -351,6 +369,10 @@ class _Publisher:
             return False
         self.last = s
         buf, ts, ch = self.buf, self.ts, self.channels
+        if self.latch is not None:  # the last command offered since the previous row, else none
+            ls = int(self.hdr[LATCH_SEQ])
+            buf[self.latch] = self.hdr[LATCH_VAL] if ls != self.last_latch else 0.0
+            self.last_latch = ls
         ns = round(buf[self.wall] * 1e9) if self.wall is not None and np.isfinite(buf[self.wall]) else time.time_ns()
         for stream, msg in self.topics.messages(self.T, buf, ns):
             ch[stream.topic].log(bytes(ts.serialize_cdr(msg, stream.msgtype)), log_time=ns)
