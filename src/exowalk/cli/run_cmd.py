@@ -86,13 +86,19 @@ def run(
             from exowalk.hardware.realtime import VirtualClock
 
             vclock = VirtualClock()
+        from exowalk.control.standing import for_bus
+
+        hold = for_bus(bus, cfg)  # standing held by the model's law, whatever controller walked
         loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
-                            stops=stops, clock=vclock)
+                            stops=stops, clock=vclock, standing=hold)
         res = loop.run()
     finally:
         bus.close()
     tm = res.timing
     tm["reference"] = source
+    tm["warm_up"] = getattr(loop, "warm_up", {})
+    if hold is not None:
+        tm["standing"] = hold.report()
     (folder / "timing.json").write_text(json.dumps(tm, indent=2, default=float) + "\n")
     lat = tm["lateness_us"]
     print(

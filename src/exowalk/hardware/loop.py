@@ -42,6 +42,7 @@ formatting runs in a process of its own, :mod:`~exowalk.hardware.log`).
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -111,7 +112,7 @@ class RealtimeLoop:
     def __init__(self, cfg: HardwareConfig, bus: JointBus, controller, trajectory: JointTrajectory,
                  out_dir: str | Path, duration: float | None = None, supervisor: Supervisor | None = None,
                  install_signals: bool = True, estop_key: bool = False, hook=None, stops=None, clock=None,
-                 telemetry=None):
+                 telemetry=None, standing="auto"):
         self.cfg = cfg
         self.bus = bus
         self.controller = controller
@@ -123,6 +124,7 @@ class RealtimeLoop:
         self.estop_key = estop_key
         self.hook = hook
         self.telemetry = telemetry  # the live view (exowalk.hardware.live): offered each logged row, never waits
+        self.standing = standing  # the hold law (exowalk.control.standing); "auto": built in the warm-up
         self.clock = clock or MonotonicClock()
         self.judge = getattr(bus, "judge", None)
         self.session = Session(cfg, trajectory, stops)
@@ -225,22 +227,74 @@ class RealtimeLoop:
             self.log.close()
 
     def _warm_up(self) -> None:
-        """Outside the clock: check the start pose, a first controller call (it may compile or
-        allocate; then forgotten), enable the drives."""
+        """Outside the clock, before the first deadline: check the start pose; compile and warm
+        (then forget) everything the loop will call -- the controller on each kind of reference
+        it will meet (the ramp, the gait's initial step and its repeated cycle, standing), the
+        hold law of standing (:mod:`~exowalk.control.standing`; ``standing="auto"``: the bus's,
+        :func:`~exowalk.control.standing.for_bus`), the log ring's pages (touched now: no page
+        fault in the first cycles); the plant warmed itself in ``bus.open``. Then a full garbage
+        collection of what the compilation and the set-up left, and ``gc.freeze()`` (every later
+        collection leaves the survivors alone), and the drives are enabled. Nothing of it is in
+        the loop's figures: the first deadline is two periods after it. ``warm_up`` (timing:
+        ``warm_up``) says what it did and how long it took."""
+        t0 = time.perf_counter()
         bus, ctrl = self.bus, self.controller
         bus.read(self.meas)
         self.session.check_start(self.meas.q)  # a pose outside the limits: no drive is enabled
+        paths = []
         if np.isfinite(self.meas.q).all() and np.isfinite(self.meas.dq).all():
-            try:
-                ctrl.step(0.0, self.meas.q, self.meas.dq, self.session.gait0)
-            except Exception:
-                pass  # the loop's own call will meet it again and trip COMMAND_NAN
+            paths = self._warm_controller()
         ctrl.reset()
+        if isinstance(self.standing, str):
+            from exowalk.control.standing import for_bus
+
+            self.standing = for_bus(bus) if self.standing == "auto" else None
+        if self.standing is not None:
+            self.standing.warm(self.session.q_hold)
+            paths.append("hold")
+        self._gait_weight_to = getattr(bus, "set_gait_weight", None)  # the sim plant's D(t) follows the gait
+        if self._gait_weight_to is not None:
+            self._gait_weight_to(self.session.gait_weight())
+        self.log.buf.fill(0.0)
+        t1 = time.perf_counter()
+        quiet = self.quiet  # the collection is the warm-up's, not one of the loop's (Quiet's counts)
+        n, longest = quiet.collections, quiet.longest_us
+        gc.collect()
+        gc.freeze()
+        quiet.collections, quiet.longest_us = n, longest
+        t2 = time.perf_counter()
+        self.warm_up = {"paths": paths, "s": round(t2 - t0, 4), "gc_ms": round((t2 - t1) * 1e3, 2)}
         bus.enable()
         self.sup.armed = True
         if self.stalls is not None:
             self.stalls.start()
         self.deadline = self.clock.now_ns() + 2 * self.P
+
+    def _warm_controller(self) -> list[str]:
+        """One controller call on each kind of reference the loop gives it (any compilation or
+        first-call cost is paid here); a controller that raises is left to the loop's own call
+        (it trips COMMAND_NAN there)."""
+        ctrl, traj, meas = self.controller, self.traj, self.meas
+        ref, done = Reference(), []
+        ref.q[:] = meas.q  # the ramp: no gait phase
+        ref.phase = -1.0
+        kinds = [("ramp", 0.0, None), ("gait", 0.0, 0.0), ("cycle", None, traj.periodic_start + 0.25 * traj.period),
+                 ("standing", traj.periodic_start + traj.period, None)]
+        for name, t, tg in kinds:
+            if tg is not None:
+                traj.sample_into(tg, ref)
+                t = tg
+            elif name == "standing":
+                ref.q[:] = self.session.q_hold
+                ref.dq[:] = 0.0
+                ref.ddq[:] = 0.0
+                ref.phase = -1.0
+            try:
+                ctrl.step(t, meas.q, meas.dq, ref)
+            except Exception:
+                break  # the loop's own call will meet it again and trip COMMAND_NAN
+            done.append(name)
+        return done
 
     # -- one cycle, step by step --------------------------------------------------------------------
     def _wait(self) -> None:
@@ -294,7 +348,12 @@ class RealtimeLoop:
                     self.log.event({"cycle": self.k, "t": self.t, "reason": "controller_exception",
                                     "detail": self.controller_error, "wall_time": self.start_wall})
             self.last_cmd[:] = tau_cmd
-        f = self.session.torque_scale(self.t)
+        ses = self.session
+        if self.standing is not None:  # standing is held by the law (control.standing), blended in and out
+            self.standing.step(ses.motion == STANDING, ses.q_hold, self.meas.q, self.meas.dq, tau_cmd)
+        if self._gait_weight_to is not None:  # the sim plant's periodic D(t) fades with the gait
+            self._gait_weight_to(ses.gait_weight())
+        f = ses.torque_scale(self.t)
         if f != 1.0:
             tau_cmd *= f
         sup = self.sup

@@ -180,6 +180,25 @@ class Session:
             self.start_fade(t, "hold_time")
         return self.t_gait
 
+    def gait_weight(self) -> float:
+        """How much of the gait's periodic disturbance D(t) the plant meets now (the ``sim``
+        backend's, docs/interpretation.md): 0 before the gait and standing, 1 walking; it fades
+        in over the start (quintic s of the gait time over the initial step, until the repeated
+        cycle at ``periodic_start``) and out over the stopping step, its mirror (1 - s of the
+        time into it over its length)."""
+        m = self.motion
+        if m == GAIT:
+            return self._fade_in(self.t_gait)
+        if m == STOPPING:
+            T = self._t_standing
+            s = smoothstep((self.t_gait - self._t_switch) / T)[0] if T > 0.0 else 1.0
+            return self._fade_in(self._t_switch) * (1.0 - s)
+        return 0.0
+
+    def _fade_in(self, t_gait: float) -> float:
+        T = self.traj.periodic_start
+        return smoothstep(t_gait / T)[0] if T > 0.0 else 1.0
+
     def torque_scale(self, t: float) -> float:
         """1 but in the fade (``1 - s(u)``) and after it (0, phase ``done``)."""
         if self.phase == FADE:

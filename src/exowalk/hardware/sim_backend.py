@@ -8,6 +8,13 @@ plant runs in real time. ``read`` returns the plant's measured state (encoder-qu
 that tick (the loop counts them as ``skipped_ticks``). Because the plant pauses with the loop
 (``pauses_with_loop``), ``hardware.timing_clock = "auto"`` judges the loop watchdog and the
 overrun rules on the plant's clock here (see :mod:`~exowalk.hardware.loop`).
+
+The plant's periodic disturbance D(t) is the gait's (the wearer's periodic interaction torque):
+``set_gait_weight(w)`` weights it, and the loop sets it each cycle from the session
+(:meth:`~exowalk.hardware.session.Session.gait_weight`: 1 walking, fading out over the stopping
+step, 0 standing, fading in again over the start of a walk); the non-periodic D_d stays
+(docs/interpretation.md). ``open`` steps the plant once on each path (full and weighted D),
+so that MuJoCo's first step and every compiled kernel of a tick are paid before the loop.
 """
 
 from __future__ import annotations
@@ -40,11 +47,22 @@ class SimBus:
         self._zero = np.zeros(N_JOINTS)
 
     def open(self) -> None:
-        # one throwaway step: MuJoCo's first mj_step takes milliseconds, not the loop's first cycle
-        self.plant.reset(self.q0)
-        self.plant.apply(self._zero)
-        self.plant.advance()
-        self.plant.reset(self.q0)
+        # throwaway steps: MuJoCo's first mj_step takes milliseconds, and each kernel of a tick
+        # compiles (or loads) on its first call: not in the loop's first cycles
+        p = self.plant
+        for w in (1.0, 0.5):
+            p.reset(self.q0)
+            p.gait_weight = w
+            p.apply(self._zero)
+            p.advance()
+        p.gait_weight = 1.0
+        p.reset(self.q0)
+
+    def set_gait_weight(self, w: float) -> None:
+        """The weight of the plant's periodic disturbance D(t), in [0, 1] (module doc)."""
+        if not 0.0 <= w <= 1.0:
+            raise ExowalkError("gait weight", f"must be in [0, 1], got {w!r}")
+        self.plant.gait_weight = float(w)
 
     def enable(self, timeout: float = 2.0) -> None:
         self.enabled = True

@@ -44,6 +44,14 @@ def push(tau, dist, k, qfrc, dof):
 
 
 @njit(cache=True)
+def push_weighted(tau, periodic, nonperiodic, w, k, qfrc, dof):
+    """qfrc[dof[i]] = tau[i] - (w periodic[k, i] + nonperiodic[k, i]): ``push`` with the gait's
+    periodic disturbance D weighted by ``w`` (the ``sim`` backend's session: 0 standing)."""
+    for i in range(tau.shape[0]):
+        qfrc[dof[i]] = tau[i] - (w * periodic[k, i] + nonperiodic[k, i])
+
+
+@njit(cache=True)
 def push_wearer(k, q, dq, qfrc, dof, TH, DEM, q_int, dq_int, tau_walk, par, buf, d, tau_h, demand):
     """The wearer's torque of tick k (:func:`exowalk.model.wearer.wearer_tick` from the state he
     senses, ``q``, ``dq``) added beside the drive's (after ``push``), ``qfrc[dof[i]] += tau_h[i]``,

@@ -25,6 +25,11 @@ that :func:`~exowalk.sim.loop.simulate` drives without telling plants apart::
 ``apply`` raises :class:`~exowalk.errors.ExowalkError` for a torque of the wrong shape or
 with NaN/inf. The disturbance tables cover ``horizon`` seconds (rounded up to whole gait
 periods) and repeat beyond it, so D(t) stays periodic.
+
+``plant.gait_weight`` (default 1) weights the periodic D(t), the gait's: the pushed torque is
+``tau - (w D(t) + D_d(t))``. ``exowalk simulate`` walks throughout and leaves it at 1; the
+runtime's ``sim`` backend sets it each cycle from the session (1 walking, fading out over the
+stopping step, 0 standing: docs/interpretation.md). D_d, the wearer's non-periodic part, stays.
 """
 
 from __future__ import annotations
@@ -170,6 +175,7 @@ class MujocoPlant:
             )
         self._dist = self.dist_periodic + self.dist_nonperiodic  # (n, 6), exowalk order
         self._n_dist = n
+        self.gait_weight = 1.0  # weight of the periodic D(t) (module doc)
 
         self._qadr = np.ascontiguousarray(self.pm.qpos_index, dtype=np.int64)
         self._dadr = np.ascontiguousarray(self.pm.dof_index, dtype=np.int64)
@@ -285,7 +291,12 @@ class MujocoPlant:
 
     def advance(self) -> None:
         """Integrate one controller period with the applied torque and disturbance held."""
-        K.push(self._tau, self._dist, self.tick % self._n_dist, self._qfrc, self._dadr)
+        w = self.gait_weight
+        if w == 1.0:
+            K.push(self._tau, self._dist, self.tick % self._n_dist, self._qfrc, self._dadr)
+        else:
+            K.push_weighted(self._tau, self.dist_periodic, self.dist_nonperiodic, w, self.tick % self._n_dist,
+                            self._qfrc, self._dadr)
         w = self.wearer
         if w is not None and self.tick < w.n_ticks:
             w.nan_ticks += K.push_wearer(self.tick, self._qt, self._dqt, self._qfrc, self._dadr, self._TH, self._DEM,
