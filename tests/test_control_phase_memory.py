@@ -84,9 +84,10 @@ def test_sim_loop_and_realtime_loop_feed_the_same_phase(tmp_path):
     from exowalk.hardware.realtime import VirtualClock
 
     # on a virtual clock: the cycles do not depend on how loaded the machine is
+    first = []  # how many calls the warm-up made, outside the clock
     RealtimeLoop(hw, bus, rec, tr, tmp_path, duration=0.35, install_signals=False, stops="fade",
-                 clock=VirtualClock()).run()
-    t, ph = np.array(rec.seen[1:]).T  # [0] is the warm-up call outside the clock
+                 clock=VirtualClock(), hook=lambda loop, k: first.append(len(rec.seen)) if k == 0 else None).run()
+    t, ph = np.array(rec.seen[first[0]:]).T
     ref = Reference()
     ramp = ph == -1.0  # the start ramp (controller time held at 0) has no gait phase
     assert np.all(t[ramp] == 0.0) and ramp.sum() >= 40 and np.all(ramp[:ramp.sum()])

@@ -32,13 +32,15 @@ with the controller's own model of the plant (:mod:`exowalk.model.nominal`, ``co
     sigma_v stays within ``noise_share`` of the drive, 2 zeta m_j omega sigma_v <= noise_share
     tau_max,j (``control.arc.model.noise_share``, 2 %, and ``velocity_noise``, default one
     encoder count per tick differenced, q_res / (dt sqrt 6)), at the model's inertia of the legs
-    hanging straight (the largest of the hips').
+    hanging straight (the largest of the hips');
+  * the loop's rule: one tick of delay costs omega dt of phase at omega; omega dt <= 0.05 rad
+    (3 deg; ``MAX_PHASE``), omega <= 0.05 / dt (50 rad/s at 1 ms, 12.5 at the CAN bus's 4 ms).
 
   On the default model omega = 11.0 rad/s (1.75 Hz; the noise rule binds at the hips, the settling
   rule alone gives 11.7), K = 844 / 190 / 841 N m/rad and D = 152 / 33.5 / 152 N m s/rad at the
   hips / knees / hip rolls of the plan's standing pose. It is far below the loop's and the
-  drive's bandwidth: one tick of delay costs omega dt = 0.011 rad (0.6 deg) of phase, and the
-  rule refuses (``ExowalkError``) an omega with omega dt > 0.05.
+  drive's bandwidth: one tick of delay costs omega dt = 0.011 rad (0.6 deg) of phase at 1 ms
+  (a law built by hand with omega dt > 0.05 is refused, ``ExowalkError``).
   With one omega, D = (2 zeta / omega) K (b aside): the coupled loop M e'' + D e' + K e = 0 of the
   full mass matrix M has the modes of M^{-1} diag(M), frequency omega sqrt(lambda_k) and damping
   ratio zeta sqrt(lambda_k) each (lambda_k > 0, its eigenvalues). On the default leg
@@ -410,7 +412,7 @@ def standing_hold(cfg, period: float | None = None, *, settle_s: float = SETTLE_
     m_rule = nm.mass_diag(np.zeros(N_JOINTS))  # the legs hanging straight
     w_settle = settle_omega(settle_s)
     w_noise = noise_omega(m_rule, nm.torque_limit, sigma_v, rules.noise_share, zeta)
-    omega = float(min(w_settle, float(np.min(w_noise))))
+    omega = float(min(w_settle, float(np.min(w_noise)), MAX_PHASE / dt))
     rule = HoldRule(omega=omega, omega_settle=w_settle, omega_noise=w_noise, m_rule=m_rule, sigma_v=sigma_v,
                     noise_share=float(rules.noise_share), settle_s=float(settle_s))
     return StandingHold(md_desc=nm.md_desc, md_coef=nm.md_coef, chain=chain, coef=coef, viscous=nm.viscous,
