@@ -139,6 +139,7 @@ def _mock_law():
     return bus, mock_hold(bus)
 
 
+@settings(deadline=None)  # the first example may compile the kernel (a cold numba cache)
 @given(q_hold=st.lists(finite, min_size=6, max_size=6), q=st.lists(finite, min_size=6, max_size=6),
        dq=st.lists(finite, min_size=6, max_size=6), tau=st.lists(finite, min_size=6, max_size=6))
 def test_the_mock_law_is_the_closed_form(q_hold, q, dq, tau):

@@ -8,7 +8,8 @@ runs the same loop faster than real time for tests). Each cycle is the same name
 2. ``_read``      ``bus.read``; the start *lateness* (start - deadline) is recorded;
 3. ``_reference`` the session's reference and phase (:mod:`~exowalk.hardware.session`:
    ramp, gait, stopping, standing, fade, done);
-4. ``_command``   the controller (or, after an overrun under ``hold``, the last command), times
+4. ``_command``   the controller (or, after an overrun under ``hold``, the last command), blended
+   into the hold law while the session holds standing (:mod:`~exowalk.control.standing`), times
    the session's torque scale, through the supervisor to ``bus.write``; the *compute* time is
    start to the end of ``bus.write``;
 5. ``_log_row``   one row of the log, filled by column name (:data:`LOG_COLUMNS`);
@@ -107,7 +108,9 @@ class RealtimeLoop:
     along the DCM); without it a stop uses the joint-space stop; ``"fade"``: a normal stop fades
     the torque at once (a harness whose reference is no gait: the fault drills' tests). ``clock``: the loop's clock
     (default ``CLOCK_MONOTONIC``). ``hook(loop, k)`` is called each cycle before the bus read
-    (tests inject faults and requests)."""
+    (tests inject faults and requests). ``standing``: the hold law of standing
+    (:class:`~exowalk.control.standing.StandingHold`); ``"auto"`` (default): the bus's own
+    (:func:`~exowalk.control.standing.for_bus`), ``None``: none."""
 
     def __init__(self, cfg: HardwareConfig, bus: JointBus, controller, trajectory: JointTrajectory,
                  out_dir: str | Path, duration: float | None = None, supervisor: Supervisor | None = None,
