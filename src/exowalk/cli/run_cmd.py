@@ -110,8 +110,12 @@ def run(
                 from exowalk.hardware.realtime import VirtualClock
 
                 vclock = VirtualClock()
+            from exowalk.control.standing import for_bus
+
+            hold = for_bus(bus, cfg)  # standing held by the model's law, whatever controller walked
             loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=False,
-                                stops=stops, clock=vclock, sources=sources, walk=walk, telemetry=view)
+                                stops=stops, clock=vclock, sources=sources, walk=walk, telemetry=view,
+                                standing=hold)
         except BaseException:
             for src in sources:  # the terminal back out of cbreak mode
                 src.close()
@@ -128,6 +132,9 @@ def run(
                 print(f"exowalk: note: the live view stopped during the run: {view.error}", file=sys.stderr)
     tm = res.timing
     tm["reference"] = source
+    tm["warm_up"] = getattr(loop, "warm_up", {})
+    if hold is not None:
+        tm["standing"] = hold.report()
     (folder / "timing.json").write_text(json.dumps(tm, indent=2, default=float) + "\n")
     lat = tm["lateness_us"]
     print(
