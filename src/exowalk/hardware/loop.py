@@ -384,8 +384,8 @@ class RealtimeLoop:
         ses = self.session
         if self.standing is not None:  # standing is held by the law (control.standing), blended in and out
             self.standing.step(ses.motion == STANDING, ses.q_hold, self.meas.q, self.meas.dq, tau_cmd)
-        if self._gait_weight_to is not None:  # the sim plant's periodic D(t) fades with the gait
-            self._gait_weight_to(ses.gait_weight())
+        if self._gait_weight_to is not None:  # the sim plant's periodic D(t) fades with the gait, at its phase
+            self._gait_weight_to(ses.gait_weight(), ses.t_gait)
         f = ses.torque_scale(self.t)
         if f != 1.0:
             tau_cmd *= f

@@ -12,7 +12,8 @@ overrun rules on the plant's clock here (see :mod:`~exowalk.hardware.loop`).
 The plant's periodic disturbance D(t) is the gait's (the wearer's periodic interaction torque):
 ``set_gait_weight(w)`` weights it, and the loop sets it each cycle from the session
 (:meth:`~exowalk.hardware.session.Session.gait_weight`: 1 walking, fading out over the stopping
-step, 0 standing, fading in again over the start of a walk); the non-periodic D_d stays
+step, 0 standing, fading in again over the start of a walk) and reads it at the session's plan
+time (D follows the gait's phase at any speed and after a restart); the non-periodic D_d stays
 (docs/interpretation.md). ``open`` steps the plant once on each path (full and weighted D),
 so that MuJoCo's first step and every compiled kernel of a tick are paid before the loop.
 """
@@ -58,11 +59,14 @@ class SimBus:
         p.gait_weight = 1.0
         p.reset(self.q0)
 
-    def set_gait_weight(self, w: float) -> None:
-        """The weight of the plant's periodic disturbance D(t), in [0, 1] (module doc)."""
+    def set_gait_weight(self, w: float, t_gait: float | None = None) -> None:
+        """The weight of the plant's periodic disturbance D(t), in [0, 1], and the session's plan
+        time ``t_gait`` [s] it is read at (module doc; None: the plant's own clock)."""
         if not 0.0 <= w <= 1.0:
             raise ExowalkError("gait weight", f"must be in [0, 1], got {w!r}")
         self.plant.gait_weight = float(w)
+        if t_gait is not None and t_gait >= 0.0:
+            self.plant.gait_tick = int(round(t_gait / self.period))
 
     def enable(self, timeout: float = 2.0) -> None:
         self.enabled = True

@@ -44,11 +44,12 @@ def push(tau, dist, k, qfrc, dof):
 
 
 @njit(cache=True)
-def push_weighted(tau, periodic, nonperiodic, w, k, qfrc, dof):
-    """qfrc[dof[i]] = tau[i] - (w periodic[k, i] + nonperiodic[k, i]): ``push`` with the gait's
-    periodic disturbance D weighted by ``w`` (the ``sim`` backend's session: 0 standing)."""
+def push_weighted(tau, periodic, nonperiodic, w, kp, k, qfrc, dof):
+    """qfrc[dof[i]] = tau[i] - (w periodic[kp, i] + nonperiodic[k, i]): ``push`` with the gait's
+    periodic disturbance D weighted by ``w`` and read at row ``kp`` (the ``sim`` backend's
+    session: 0 standing, ``kp`` the row of its plan time: D follows the gait)."""
     for i in range(tau.shape[0]):
-        qfrc[dof[i]] = tau[i] - (w * periodic[k, i] + nonperiodic[k, i])
+        qfrc[dof[i]] = tau[i] - (w * periodic[kp, i] + nonperiodic[k, i])
 
 
 @njit(cache=True)

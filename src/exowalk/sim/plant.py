@@ -29,7 +29,10 @@ periods) and repeat beyond it, so D(t) stays periodic.
 ``plant.gait_weight`` (default 1) weights the periodic D(t), the gait's: the pushed torque is
 ``tau - (w D(t) + D_d(t))``. ``exowalk simulate`` walks throughout and leaves it at 1; the
 runtime's ``sim`` backend sets it each cycle from the session (1 walking, fading out over the
-stopping step, 0 standing: docs/interpretation.md). D_d, the wearer's non-periodic part, stays.
+stopping step, 0 standing: docs/interpretation.md), and ``plant.gait_tick`` to the row of the
+session's plan time, so that D follows the gait's phase when the session walks faster, slower
+or again after standing (-1, the default: the plant's own tick). D_d, the wearer's
+non-periodic part, stays on the plant's clock.
 """
 
 from __future__ import annotations
@@ -176,6 +179,7 @@ class MujocoPlant:
         self._dist = self.dist_periodic + self.dist_nonperiodic  # (n, 6), exowalk order
         self._n_dist = n
         self.gait_weight = 1.0  # weight of the periodic D(t) (module doc)
+        self.gait_tick = -1  # row of the periodic D(t) to read (-1: the plant's own tick; module doc)
 
         self._qadr = np.ascontiguousarray(self.pm.qpos_index, dtype=np.int64)
         self._dadr = np.ascontiguousarray(self.pm.dof_index, dtype=np.int64)
@@ -292,11 +296,12 @@ class MujocoPlant:
     def advance(self) -> None:
         """Integrate one controller period with the applied torque and disturbance held."""
         w = self.gait_weight
-        if w == 1.0:
-            K.push(self._tau, self._dist, self.tick % self._n_dist, self._qfrc, self._dadr)
+        k = self.tick % self._n_dist
+        if w == 1.0 and self.gait_tick < 0:
+            K.push(self._tau, self._dist, k, self._qfrc, self._dadr)
         else:
-            K.push_weighted(self._tau, self.dist_periodic, self.dist_nonperiodic, w, self.tick % self._n_dist,
-                            self._qfrc, self._dadr)
+            kp = self.gait_tick % self._n_dist if self.gait_tick >= 0 else k
+            K.push_weighted(self._tau, self.dist_periodic, self.dist_nonperiodic, w, kp, k, self._qfrc, self._dadr)
         w = self.wearer
         if w is not None and self.tick < w.n_ticks:
             w.nan_ticks += K.push_wearer(self.tick, self._qt, self._dqt, self._qfrc, self._dadr, self._TH, self._DEM,
