@@ -197,11 +197,24 @@ class CanopenBus(CiA402Host):
                                f"{1.0 / cfg.control.rate_hz:g} s for drives that carry the MuJoCo leg")
         self.plant = MujocoPlant(cfg)
         zero = np.zeros(N_JOINTS)
-        self.plant.reset(self.q0)  # one throwaway step: MuJoCo's first mj_step is slow
-        self.plant.apply(zero)
-        self.plant.advance()
+        for w in (1.0, 0.5):  # throwaway steps: MuJoCo's first mj_step is slow, each push kernel compiles
+            self.plant.reset(self.q0)
+            self.plant.gait_weight = w
+            self.plant.apply(zero)
+            self.plant.advance()
+        self.plant.gait_weight = 1.0
         self.plant.reset(self.q0)
         return PlantJoints(self.plant, self.hw.drive.polarity)
+
+    def set_gait_weight(self, w: float, t_gait: float | None = None) -> None:
+        """Drives that carry the MuJoCo leg: its periodic D(t) follows the session, as the ``sim``
+        backend's (:meth:`~exowalk.hardware.sim_backend.SimBus.set_gait_weight`); real drives:
+        nothing."""
+        if self.plant is None:
+            return
+        self.plant.gait_weight = min(max(float(w), 0.0), 1.0)
+        if t_gait is not None and t_gait >= 0.0:
+            self.plant.gait_tick = int(round(t_gait / self.period))
 
     def _setup(self, canopen) -> None:
         net = self.network
