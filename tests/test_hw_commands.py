@@ -304,3 +304,25 @@ def test_bad_commands_a_burst_too_fast_or_too_long_are_refused_and_nothing_trips
     assert rep["final_phase"] == "done"
     d = read_log(tmp_path / "log.csv")
     assert np.abs(d[columns("dqd")].to_numpy()).max(axis=0).max() <= float(speed_limit(cfg).max()) + 1e-9
+
+
+def test_the_sim_plants_periodic_disturbance_is_read_at_the_sessions_plan_time():
+    """D(t) follows the gait: SimBus.set_gait_weight(w, t_gait) pushes w D(t_gait) + D_d(t) (the
+    plan time's periodic row, the plant's own non-periodic one)."""
+    from exowalk.hardware.sim_backend import SimBus
+
+    cfg = ExowalkConfig()
+    bus = SimBus(cfg, horizon=20.0)
+    bus.open()
+    p = bus.plant
+    tau = np.zeros(6)
+    for _ in range(7):  # the plant's own tick: 7
+        bus.write(tau)
+    bus.set_gait_weight(0.5, 3.0)  # plan time 3 s: row 3000
+    p.apply(tau)
+    p.advance()
+    k, kp = 7, int(round(3.0 / bus.period))
+    want = -(0.5 * p.dist_periodic[kp] + p.dist_nonperiodic[k])
+    got = np.array([p._qfrc[d] for d in p._dadr])
+    assert np.allclose(got, want, atol=1e-12)
+    assert not np.allclose(p.dist_periodic[kp], p.dist_periodic[k])  # a different row indeed
