@@ -14,6 +14,7 @@ MODULES: list[str] = [
     "exowalk.bench.sim",
     "exowalk.bench.loop",
     "exowalk.bench.sweep",
+    "exowalk.bench.sessions",  # only with --only sessions (minutes)
     "exowalk.bench.reproduce",  # only with --only reproduce (minutes)
 ]
 
