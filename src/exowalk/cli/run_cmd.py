@@ -123,6 +123,8 @@ def run(
         for src in sources:
             if getattr(src, "help", ""):
                 print(src.help, file=sys.stderr)
+        if any(getattr(s, "name", "") in ("keyboard", "gamepad", "buttons") for s in sources):
+            loop.echo = _echo  # a person commands: each command's verdict, as it is taken
         res = loop.run()
     finally:
         bus.close()
@@ -189,6 +191,13 @@ def _reference(cfg):
 
     plan = plan_gait(cfg)
     return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory), plan
+
+
+def _echo(e) -> None:
+    """One line per command taken, from the loop's slack (a person at the keys sees the verdict)."""
+    verdict = "accepted" if e.accepted else "refused"
+    print(f"{e.t:8.3f} s  {e.command} ({e.source}): {verdict}{': ' + e.reason if e.reason else ''}", file=sys.stderr,
+          flush=True)
 
 
 def _print_logbook(rep: dict) -> None:
