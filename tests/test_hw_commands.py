@@ -326,3 +326,22 @@ def test_the_sim_plants_periodic_disturbance_is_read_at_the_sessions_plan_time()
     got = np.array([p._qfrc[d] for d in p._dadr])
     assert np.allclose(got, want, atol=1e-12)
     assert not np.allclose(p.dist_periodic[kp], p.dist_periodic[k])  # a different row indeed
+
+
+def test_the_example_session_is_a_valid_script_and_a_bad_command_is_one_line(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from exowalk.config import load_config
+
+    cfg = load_config(Path(__file__).parent.parent / "examples" / "session.toml")
+    assert [c.command for c in cfg.hardware.commands][:2] == ["start", "slower"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[hardware.commands]]\nat_s = 1.0\ncommand = "jump"\n')
+    r = subprocess.run([sys.executable, "-m", "exowalk", "run", "--config", str(bad), "--clock", "virtual",
+                        "--duration", "1", "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "hardware.commands" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
