@@ -54,7 +54,7 @@ def test_plan_equals_the_plan_before_the_speedups(name):
         assert m["multibody_zmp_margin_mm"] is None
     else:
         assert m["multibody_zmp_margin_mm"] == pytest.approx(want["multibody_zmp_margin_mm"], abs=1e-9)
-    peaks = m["drive_limits"]["peak_torque"]
+    peaks = m["drive_limits"]["peak_torque_whole"]  # the golden's figure: the whole model, no wearer torque
     if want["peak_torque_nm"] is None:
         assert peaks is None
     else:

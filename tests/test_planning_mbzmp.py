@@ -46,8 +46,11 @@ def test_ground_default_keeps_20mm_in_single_support(cfg, plan):
     assert plan.meta["multibody_zmp_margin_mm"] > z["margin_uncorrected_mm"] + 20.0  # what the correction adds
     single, every = _single_support_margin(cfg, plan, 0.002)
     assert single >= 0.020
-    # the planner's own coarse check agrees with the independent one
-    assert every * 1e3 == pytest.approx(plan.meta["multibody_zmp_margin_mm"], abs=3.0)
+    # the planner's own coarse check (10 ms) agrees with the independent one (2 ms), to what a
+    # sharp minimum between its samples hides: with the human height's ZMP held under the ankle
+    # (height.SAGITTAL_BAND) the least margin, 33.5 mm, lasts a few ms after the initial step's
+    # lift-off (t = 3.396 s), where the coarse grid reads 37.1 mm at its least
+    assert every * 1e3 == pytest.approx(plan.meta["multibody_zmp_margin_mm"], abs=4.0)
 
 
 def test_suspended_default_is_uncorrected_and_reports_its_margin():

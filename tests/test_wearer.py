@@ -524,7 +524,7 @@ def test_his_walk_on_the_ground_is_a_walk(ground):
     cyc = tab.t >= plan.periodic_start - 1e-9
     peak = np.abs(tab.motion[cyc]).max(axis=0)
     # his own body: the whole model's stance torques are larger (the exoskeleton's 38 kg on top)
-    full = plan.meta["drive_limits"]["peak_torque"]
+    full = plan.meta["drive_limits"]["peak_torque_whole"]
     for c, j in enumerate(JOINTS):
         assert 20.0 < peak[c] < full[j]["peak_nm"], j
     # standing still on both feet the static torques carry his weight only: symmetric legs

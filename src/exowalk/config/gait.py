@@ -111,8 +111,8 @@ class GaitConfig(StrictModel):
     multibody_zmp_band_x: NonNegativeFloat | None = Field(
         None, le=1.0,
         description="how far forward or back of the planned ZMP the full model's ZMP may stray before the "
-        "correction acts [m]; default foot_length/2 - 40 mm (0 keeps it under the ankle, where eq. 9 puts it; "
-        "measured worse on the ground, docs/interpretation.md)",
+        "correction acts [m]; default 0 with gait.height = 'human' (under the passive ankle, where eq. 9 puts "
+        "it: planning/height.py), foot_length/2 - 40 mm with 'paper' (docs/interpretation.md)",
     )
 
 

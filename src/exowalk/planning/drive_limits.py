@@ -33,6 +33,27 @@ centres (linear weight transfer, clipped to [0, 1]); each foot's force acts at i
 shifted by the same vector, so that the shares' centre of pressure is the ZMP, and the
 vertical moment is split in the same ratio. The feet are rigid on the shanks (the check's
 model has no ankle joint), no crutch or body-weight support carries anything (conservative).
+
+**The drive's share** (:func:`torque_check`). The wearer walks with the exoskeleton and gives
+``e_j`` (``wearer.effort``, :func:`~exowalk.model.wearer_defaults.wearer_params`) of his own
+walk's torque ``tau_his`` (the inverse dynamics of his segments alone along the plan, his own
+ground wrench split by the same ZMP rule: exactly the ``tau_walk`` the plant's wearer adds,
+:func:`~exowalk.model.wearer_intent.walk_torque_table`), so the drive must give
+
+    tau_drive = tau_whole - e * tau_his + b qdot + tau_c sign(qdot)                    (D1)
+
+per joint (``passive``: ``e = 0``, the whole model). In single support ``tau_whole`` is fixed by
+the motion. In double support the two feet leave one force free: a pair ``+f u`` on the left
+foot and ``-f u`` on the right, ``u`` the horizontal unit vector from the right foot's centre to
+the left's, adds no net wrench (equal and opposite, on a line through both points of action) and
+changes only the joint torques, ``tau(f) = tau(0) + f g``. The check takes the ``f`` that
+minimises ``sum_j ((tau_j(f) - e_j tau_his,j) / tau_max,j)^2`` (D2, least squares, closed form
+``f = -sum r_j g_j / w_j^2 / sum g_j^2 / w_j^2``), clipped so that both feet's horizontal forces
+stay inside the friction cone ``mu f_z`` (``plant.ground.friction``): the least the drive must
+give over the splits the floor allows (a position-controlled leg does not choose its internal
+force; the ZMP rule alone is ``f = 0``). ``meta["drive_limits"]`` keeps the whole model's peaks
+(``peak_torque_whole``, no wearer effort, ``f = 0``: the figure before D1) beside the drive's
+(``peak_torque``, which the limit is judged on).
 """
 
 from __future__ import annotations
@@ -96,9 +117,43 @@ def walking_model_for(cfg: ExowalkConfig):
     return _walking_model(json.dumps(d, sort_keys=True))
 
 
+@lru_cache(maxsize=8)
+def _his_model(key: str):
+    from exowalk.config import config_from_dict
+    from exowalk.model.description import describe
+    from exowalk.model.multibody import walking_model
+    from exowalk.model.wearer_intent import description_part
+
+    cfg = config_from_dict(json.loads(key))
+    return walking_model(cfg, description_part(describe(cfg), "wearer"))
+
+
+def his_model_for(cfg: ExowalkConfig):
+    """The free-floating model of the wearer's segments alone (his head-arms-trunk on the pelvis),
+    as :func:`~exowalk.model.wearer_intent.walk_torque_table` builds it (cached per body + plant);
+    None for a user's model."""
+    if cfg.plant.user_model is not None:
+        return None
+    d = json.loads(plan_key(cfg))
+    d.pop("gait")
+    return _his_model(json.dumps(d, sort_keys=True))
+
+
+def wearer_effort(cfg: ExowalkConfig) -> tuple[str, np.ndarray]:
+    """His kind and the share ``e_j`` of his walk's torque he gives per joint (zeros for a
+    ``passive`` wearer or a user's model, which has no wearer parts)."""
+    from exowalk.model.wearer_defaults import wearer_params
+
+    if cfg.plant.user_model is not None:
+        return "passive", np.zeros(len(JOINTS))
+    p = wearer_params(cfg)
+    return p.kind, (np.zeros(len(JOINTS)) if p.kind == "passive" else np.array(p.effort, dtype=np.float64))
+
+
 # ---------------------------------------------------------------- the torque check
 
-def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_share: float = 0.0) -> np.ndarray:
+def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_share: float = 0.0,
+                   internal: tuple | None = None, plain: np.ndarray | None = None) -> np.ndarray:
     """Joint torques (n, 6) of the motion ``m`` (``pelvis``, ``pelvis_vel``, ``pelvis_acc``, ``q``,
     ``dq``, ``ddq``, ``support``) with the ground wrench on the stance foot / feet.
 
@@ -106,7 +161,11 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
     an upward force of this share of the total weight on the pelvis (the crutches'
     ``plant.ground.crutch.weight_support``). The ground wrench is what the root row of the RNEA
     still needs, carried to the feet (module docstring for double support), so that the root
-    row of the returned torques vanishes."""
+    row of the returned torques vanishes. ``internal = (offset, weights, mu)``: in double support
+    add the internal force pair of the module docstring's (D2) that minimises
+    ``sum(((tau - offset) / weights)^2)`` (``offset`` (n, 6), ``weights`` (6,)) within the friction
+    cone ``mu``; None: the ZMP rule alone (no internal force). ``plain`` (n, 6), given, receives the
+    ZMP rule's torques (no internal force) from the same pass."""
     import pinocchio as pin
 
     model = wm.model
@@ -149,15 +208,84 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
             sl = float(np.clip((p - cr) @ d / (d @ d), 0.0, 1.0))
             r = p - (sl * cl + (1.0 - sl) * cr)
             wrench = {}
+            pts = {}
             for j, sh, c in ((fl, sl, cl), (fr, 1.0 - sl, cr)):
                 pt = np.array([c[0] + r[0], c[1] + r[1], 0.0])
+                pts[j] = pt
                 f = sh * F
                 wrench[j] = pin.Force(f, _cross(pt, f) + np.array([0.0, 0.0, sh * tz]))
         for j in (fl, fr):
             fext[j] = data.oMi[j].actInv(wrench[j]) if wrench.get(j) is not None else pin.Force.Zero()
         tau = pin.rnea(model, data, q, v, a, fext)
         out[i] = tau[wm.v_index]
+        if plain is not None:
+            plain[i] = out[i]
+        if s == 0 and internal is not None:
+            out[i] = _with_internal_force(model, data, wm, q, v, a, fext, fl, fr, pts, (sl, 1.0 - sl), F,
+                                          tau, internal, i)
     return out
+
+
+def _with_internal_force(model, data, wm, q, v, a, fext, fl, fr, pts, shares, F, tau, internal, i):
+    """(D2) of the module docstring at one double-support sample: ``tau`` with the least-squares
+    internal force pair, clipped to the friction cone of both feet (``tau``: the RNEA's full result,
+    copied here: Pinocchio returns its own buffer, which the next call overwrites)."""
+    tau = np.array(tau, dtype=np.float64)
+    offset, weights, mu = internal
+    u = pair_direction(pts[fl], pts[fr])
+    lo, hi = (0.0, 0.0) if u is None else pair_bounds(u, shares, F, mu)
+    if not lo < hi:
+        return tau[wm.v_index]
+    g = pair_torque(model, data, q, v, a, fext, fl, fr, pts, u, base=tau)[wm.v_index]
+    tau = tau[wm.v_index]
+    w2 = 1.0 / np.asarray(weights, dtype=np.float64) ** 2
+    den = float(np.sum(g * g * w2))
+    if den <= 0.0:
+        return tau
+    f = -float(np.sum((tau - offset[i]) * g * w2)) / den
+    return tau + min(max(f, lo), hi) * g
+
+
+def pair_direction(p_left: np.ndarray, p_right: np.ndarray) -> np.ndarray | None:
+    """The horizontal unit vector from the right foot's point of action to the left's (3,), None
+    where they coincide."""
+    d = np.asarray(p_left[:2], dtype=np.float64) - np.asarray(p_right[:2], dtype=np.float64)
+    nd = math.hypot(d[0], d[1])
+    return None if nd < 1e-9 else np.array([d[0] / nd, d[1] / nd, 0.0])
+
+
+def pair_bounds(u: np.ndarray, shares, F: np.ndarray, mu: float) -> tuple[float, float]:
+    """The interval of pair forces ``f`` (``+f u`` on the left foot, ``-f u`` on the right) that keeps
+    both feet's horizontal forces ``share_i F_h +- f u`` within ``mu share_i F_z``; an empty one
+    (``lo >= hi``) where a foot has no room."""
+    lo, hi = -math.inf, math.inf
+    for sgn, sh in ((1.0, shares[0]), (-1.0, shares[1])):
+        h = sh * np.asarray(F[:2], dtype=np.float64)
+        hu = float(h @ u[:2])
+        disc = hu * hu - float(h @ h) + (mu * sh * float(F[2])) ** 2
+        if disc <= 0.0:
+            return 0.0, 0.0
+        root = math.sqrt(disc)
+        lo, hi = max(lo, -sgn * hu - root), min(hi, -sgn * hu + root)
+    return lo, hi
+
+
+def pair_torque(model, data, q, v, a, fext, fl, fr, pts, u, base: np.ndarray | None = None) -> np.ndarray:
+    """The generalised forces (nv,) of a unit pair ``+u`` on body ``fl`` at ``pts[fl]`` and ``-u`` on
+    ``fr`` at ``pts[fr]`` (world points on the ground): the change of the RNEA's result, whose root
+    rows are zero (the pair is no net wrench). ``data.oMi`` must hold ``q``'s placements; ``base``:
+    the RNEA with ``fext`` alone, where the caller has it."""
+    import pinocchio as pin
+
+    pair = pin.StdVec_Force()
+    for k in range(model.njoints):
+        pair.append(fext[k])
+    for j, sgn in ((fl, 1.0), (fr, -1.0)):
+        fu = sgn * np.asarray(u, dtype=np.float64)
+        pair[j] = fext[j] + data.oMi[j].actInv(pin.Force(fu, _cross(np.asarray(pts[j], dtype=np.float64), fu)))
+    if base is None:
+        base = pin.rnea(model, data, q, v, a, fext).copy()
+    return pin.rnea(model, data, q, v, a, pair) - base
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -197,8 +325,11 @@ def static_hip_roll(wm, limit_nm: float, share: float = 0.0, side: str = "l") ->
             "share_needed": max(0.0, (tau - limit_nm) / relief), "limit_nm": float(limit_nm)}
 
 
-def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
-    """Peak drive torque per joint (RNEA + friction) on the plan's coarse grid."""
+def drive_torques(cfg: ExowalkConfig, wm, plan) -> dict:
+    """The torques of the module docstring's (D1)-(D2) on the plan's coarse grid (``plan.correction``):
+    ``t`` (n,), ``drive`` (n, 6) the drive's share with its friction, ``whole`` (n, 6) the whole
+    model's (ZMP rule, no wearer effort) with the same friction, ``his`` (n, 6) his own walk's
+    (zeros when he gives nothing), ``effort`` (6,), ``kind``."""
     from exowalk.model.drive import drive_params
 
     corr = plan.correction
@@ -207,13 +338,41 @@ def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
     i = np.clip(np.searchsorted(fs.t_end, tau_g, side="right"), 0, fs.n - 1)
     feet = _feet(fs, i, tau_g, corr.support)
     share = float(cfg.plant.ground.crutch.weight_support)
-    tau = stance_torques(wm, corr.motion, corr.zmp_mb, feet, share)
     d = drive_params(cfg.plant.drive)
+    kind, e = wearer_effort(cfg)
+    n = len(corr.t)
+    his = np.zeros((n, len(JOINTS)))
+    if e.any():
+        his = stance_torques(his_model_for(cfg), corr.motion, None, feet)
+    whole = np.empty((n, len(JOINTS)))
+    lim = np.asarray(d.torque_limit, dtype=np.float64)
+    drive = stance_torques(wm, corr.motion, corr.zmp_mb, feet, share,
+                           internal=(e * his, lim, float(cfg.plant.ground.friction)), plain=whole)
     dq = corr.motion["dq"]
-    tau = tau + d.viscous * dq + d.coulomb * np.sign(dq)
+    fric = d.viscous * dq + d.coulomb * np.sign(dq)
+    return {"t": corr.t, "drive": drive - e * his + fric, "whole": whole + fric, "his": his, "effort": e,
+            "kind": kind}
+
+
+def _peaks(tau: np.ndarray, t: np.ndarray, limit) -> dict:
     k = np.abs(tau).argmax(axis=0)
-    return {j: {"peak_nm": float(abs(tau[k[c], c])), "t_s": float(corr.t[k[c]]),
-                "limit_nm": float(d.torque_limit[c])} for c, j in enumerate(JOINTS)}
+    return {j: {"peak_nm": float(abs(tau[k[c], c])), "t_s": float(t[k[c]]),
+                "limit_nm": float(limit[c])} for c, j in enumerate(JOINTS)}
+
+
+def torque_check(cfg: ExowalkConfig, wm, plan, full: bool = False) -> dict:
+    """Peak drive torque per joint on the plan's coarse grid: (D1)-(D2) of the module docstring,
+    ``{joint: {peak_nm, t_s, limit_nm}}``; ``full``: ``{"drive": ..., "whole": ..., "effort": ...,
+    "kind": ...}`` with the whole model's peaks too."""
+    from exowalk.model.drive import drive_params
+
+    r = drive_torques(cfg, wm, plan)
+    lim = drive_params(cfg.plant.drive).torque_limit
+    drive = _peaks(r["drive"], r["t"], lim)
+    if not full:
+        return drive
+    return {"drive": drive, "whole": _peaks(r["whole"], r["t"], lim),
+            "effort": {j: float(r["effort"][c]) for c, j in enumerate(JOINTS)}, "kind": r["kind"]}
 
 
 def _feet(fs, i, tau, support) -> np.ndarray:
@@ -486,7 +645,8 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     else:
         plan = plan_literal(run, tile, wm, correct)
     ground = condition(cfg) == "ground"
-    torques = torque_check(run, wm, plan) if (ground and wm is not None) else None
+    check = torque_check(run, wm, plan, full=True) if (ground and wm is not None) else None
+    torques = None if check is None else check["drive"]
     peaks, times = speed_peaks(plan)
     violations = [f"{j} needs {peaks[c]:.2f} rad/s at t = {times[c]:.2f} s; the drive gives "
                   f"{vlim:.2f} rad/s ({cfg.plant.drive.max_motor_speed_rpm:g} r/min / {cfg.plant.drive.ratio:g})"
@@ -496,21 +656,31 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     over_torque = [] if torques is None else [
         f"{j} needs {r['peak_nm']:.1f} N m at t = {r['t_s']:.2f} s; the drive gives {r['limit_nm']:.1f} N m"
         for j, r in torques.items() if r["peak_nm"] > r["limit_nm"]]
-    _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct)
+    _annotate(plan, run, cfg, vlim, d, enforce, notes, check, violations, over_torque, correct)
     return plan
 
 
 def _hip_roll(cfg, d, share: float) -> dict | None:
+    """:func:`static_hip_roll` of the whole model, with the drive's share of it (D1): the whole
+    minus the wearer's effort times the same closed form on his own segments (``drive_nm``;
+    ``wearer_nm`` his quiet single-support hip roll torque)."""
     wm = walking_model_for(cfg)
     if wm is None:
         return None
     c = JOINTS.index("lhr")
-    return static_hip_roll(wm, float(d.torque_limit[c]), share)
+    out = static_hip_roll(wm, float(d.torque_limit[c]), share)
+    _, e = wearer_effort(cfg)
+    his = static_hip_roll(his_model_for(cfg), float(d.torque_limit[c]))["torque_nm"] if e[c] > 0.0 else 0.0
+    out["wearer_nm"] = his
+    out["wearer_effort"] = float(e[c])
+    out["drive_nm"] = max(out["with_support_nm"] - e[c] * his, 0.0)
+    return out
 
 
-def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct) -> None:
+def _annotate(plan, run, cfg, vlim, d, enforce, notes, check, violations, over_torque, correct) -> None:
     meta = plan.meta
     share = float(cfg.plant.ground.crutch.weight_support)
+    torques = None if check is None else check["drive"]
     meta["drive_limits"] = {
         "enforced": enforce,
         "speed_limit_rad_s": vlim,
@@ -520,6 +690,9 @@ def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over
         "torque_checked": torques is not None,
         "torque_weight_support": share if torques is not None else None,
         "peak_torque": torques,
+        "peak_torque_whole": None if check is None else check["whole"],
+        "wearer_effort": None if check is None else check["effort"],
+        "wearer_kind": None if check is None else check["kind"],
         "torque_feasible": None if torques is None else not over_torque,
         "torque_violations": over_torque,
         "hip_roll_static": _hip_roll(cfg, d, share) if torques is not None else None,

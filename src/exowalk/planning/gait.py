@@ -228,7 +228,7 @@ def plan_literal(cfg: ExowalkConfig, tile: bool = True, wm=None, correct: bool =
         correction = mbzmp.correct(wm, motion, fs, k, periodic_start, period,
                                    (cfg.body.foot_length, cfg.body.foot_width),
                                    mbzmp.MAX_ITER if correct else 0, ramp=k * g.weight_shift,
-                                   band_x=cfg.gait.multibody_zmp_band_x,
+                                   band_x=height.sagittal_band(cfg.gait.multibody_zmp_band_x, human),
                                    band_y=height.LATERAL_BAND if human else 0.0)
     offset = correction.offset if (correction is not None and correct) else None
     nP, nS = period / g.dt, periodic_start / g.dt

@@ -102,8 +102,18 @@ TOE_FALL = (0.45, 0.85)  # ... and falls back to eq. 13 between these shares (th
 MIN_DS_SHARE = 0.3  # the double support is never shorter than this share of gait.T_t
 PRESS_SHARE = 1.0  # the landing's press lasts max(T_ds / 2, PRESS_SHARE gait.T_t) (module docstring, 4.)
 LATERAL_BAND = 0.02  # [m] the multibody ZMP correction's lateral dead band (planning/mbzmp.py)
+SAGITTAL_BAND = 0.0  # [m] its forward / backward dead band: the passive ankle's CoP (module docstring, 5.)
 
 Jet = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def sagittal_band(band_x: float | None, human: bool) -> float | None:
+    """The multibody ZMP correction's forward dead band: ``gait.multibody_zmp_band_x`` where set,
+    else :data:`SAGITTAL_BAND` for the human height (5. of the module docstring) and None (the
+    correction's own default, ``foot_length / 2 - 40`` mm) for the paper's."""
+    if band_x is not None:
+        return float(band_x)
+    return SAGITTAL_BAND if human else None
 
 
 def leg_length(knee: float, l1: float, l2: float) -> float:

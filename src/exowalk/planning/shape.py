@@ -192,6 +192,19 @@ def summary_lines(meta: dict) -> list[str]:
     lim = meta.get("drive_limits") or {}
     tq = lim.get("peak_torque")
     if tq:
-        lines.append("planned drive torque, whole model [N m] (drive limit): " + ", ".join(
-            f"{j} {v['peak_nm']:.0f} ({v['limit_nm']:.1f})" for j, v in tq.items()))
+        eff = lim.get("wearer_effort") or {}
+        who = (f"the {lim.get('wearer_kind')} wearer giving {_efforts(eff)} of his walk's"
+               if any(eff.values()) else "no wearer torque")
+        lines.append(f"planned drive torque, {who} [N m] (drive limit): " + ", ".join(
+            f"{j} {v['peak_nm']:.0f} ({v['limit_nm']:.1f}){_mark(v['peak_nm'] <= v['limit_nm'])}"
+            for j, v in tq.items()))
+        whole = lim.get("peak_torque_whole")
+        if whole and any(eff.values()):
+            lines.append("  the whole model without his torque [N m]: " + ", ".join(
+                f"{j} {v['peak_nm']:.0f}" for j, v in whole.items()))
     return lines
+
+
+def _efforts(eff: dict) -> str:
+    vals = sorted(set(round(v, 3) for v in eff.values()))
+    return f"{vals[0]:g}" if len(vals) == 1 else f"{vals[0]:g}-{vals[-1]:g}"
