@@ -190,38 +190,64 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
     A = np.zeros((n, model.nv))
     A[:, 0:3] = m["pelvis_acc"]
     A[:, wm.v_index] = m["ddq"]
+    # pass 1: what the root still needs without the feet (its row of the RNEA) and where the feet are
+    root = np.empty((n, 6))
+    R = np.empty((2, n, 3, 3))
+    T = np.empty((2, n, 3))
     for i in range(n):
-        q, v, a = Q[i], V[i], A[i]
-        fext[fl] = fext[fr] = pin.Force.Zero()
-        tau0 = pin.rnea(model, data, q, v, a, fext)
+        q = Q[i]
+        root[i] = pin.rnea(model, data, q, V[i], A[i], fext)[0:6]
         pin.forwardKinematics(model, data, q)  # rnea works in local frames; oMi for the wrenches
-        W = data.oMi[1].act(pin.Force(tau0[0:3], tau0[3:6]))  # the ground wrench, world, about 0
-        F, N = W.linear, W.angular
-        s = int(m["support"][i])
-        if s != 0:
-            wrench = {fl: W, fr: None} if s > 0 else {fl: None, fr: W}
-        else:
-            p = np.array([-N[1] / F[2], N[0] / F[2]])  # ZMP of the wrench (ground z = 0)
-            tz = N[2] - (p[0] * F[1] - p[1] * F[0])
-            cl, cr = feet[i, 0], feet[i, 1]
-            d = cl - cr
-            sl = float(np.clip((p - cr) @ d / (d @ d), 0.0, 1.0))
-            r = p - (sl * cl + (1.0 - sl) * cr)
-            wrench = {}
-            pts = {}
-            for j, sh, c in ((fl, sl, cl), (fr, 1.0 - sl, cr)):
-                pt = np.array([c[0] + r[0], c[1] + r[1], 0.0])
-                pts[j] = pt
-                f = sh * F
-                wrench[j] = pin.Force(f, _cross(pt, f) + np.array([0.0, 0.0, sh * tz]))
-        for j in (fl, fr):
-            fext[j] = data.oMi[j].actInv(wrench[j]) if wrench.get(j) is not None else pin.Force.Zero()
-        tau = pin.rnea(model, data, q, v, a, fext)
+        for k, j in enumerate((fl, fr)):
+            M = data.oMi[j]
+            R[k, i] = M.rotation
+            T[k, i] = M.translation
+    # the ground wrench, world, about 0 (the root is upright: its frame is the world's at the pelvis)
+    F = root[:, 0:3]
+    N = root[:, 3:6] + np.cross(Q[:, 0:3], F)
+    sup = np.asarray(m["support"]).astype(np.int64)
+    dbl = sup == 0
+    share = np.where(sup > 0, 1.0, 0.0)  # the left foot's share; single support: all on the stance foot
+    pts = np.zeros((2, n, 3))
+    tz = np.zeros(n)
+    if dbl.any():
+        Fd, Nd = F[dbl], N[dbl]
+        p = np.column_stack([-Nd[:, 1] / Fd[:, 2], Nd[:, 0] / Fd[:, 2]])  # ZMP of the wrench (ground z = 0)
+        tz[dbl] = Nd[:, 2] - (p[:, 0] * Fd[:, 1] - p[:, 1] * Fd[:, 0])
+        cl, cr = feet[dbl, 0], feet[dbl, 1]
+        d = cl - cr
+        sl = np.clip(np.sum((p - cr) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+        r = p - (sl[:, None] * cl + (1.0 - sl[:, None]) * cr)
+        share[dbl] = sl
+        pts[0, dbl, 0:2] = cl + r
+        pts[1, dbl, 0:2] = cr + r
+    world = np.zeros((2, n, 6))
+    for k, sh in enumerate((share, 1.0 - share)):
+        f = sh[:, None] * F
+        ang = np.cross(pts[k], f)
+        ang[:, 2] += sh * tz
+        # single support: the whole wrench as it is (about 0), on the stance foot
+        single = ~dbl & (sh > 0.0)
+        ang[single] = N[single]
+        world[k, :, 0:3], world[k, :, 3:6] = f, ang
+    # into each foot body's frame (actInv of its placement): R^T f, R^T (n - t x f)
+    local = np.empty_like(world)
+    for k in range(2):
+        f, ang = world[k, :, 0:3], world[k, :, 3:6]
+        local[k, :, 0:3] = np.einsum("nji,nj->ni", R[k], f)
+        local[k, :, 3:6] = np.einsum("nji,nj->ni", R[k], ang - np.cross(T[k], f))
+    # pass 2: the RNEA with the feet's wrenches
+    for i in range(n):
+        fext[fl] = pin.Force(local[0, i])
+        fext[fr] = pin.Force(local[1, i])
+        tau = pin.rnea(model, data, Q[i], V[i], A[i], fext)
         out[i] = tau[wm.v_index]
         if plain is not None:
             plain[i] = out[i]
-        if s == 0 and internal is not None:
-            out[i] = _with_internal_force(model, data, wm, q, v, a, fext, fl, fr, pts, (sl, 1.0 - sl), F,
+        if dbl[i] and internal is not None:
+            pin.forwardKinematics(model, data, Q[i])
+            out[i] = _with_internal_force(model, data, wm, Q[i], V[i], A[i], fext, fl, fr,
+                                          {fl: pts[0, i], fr: pts[1, i]}, (share[i], 1.0 - share[i]), F[i],
                                           tau, internal, i)
     return out
 
@@ -274,18 +300,19 @@ def pair_torque(model, data, q, v, a, fext, fl, fr, pts, u, base: np.ndarray | N
     """The generalised forces (nv,) of a unit pair ``+u`` on body ``fl`` at ``pts[fl]`` and ``-u`` on
     ``fr`` at ``pts[fr]`` (world points on the ground): the change of the RNEA's result, whose root
     rows are zero (the pair is no net wrench). ``data.oMi`` must hold ``q``'s placements; ``base``:
-    the RNEA with ``fext`` alone, where the caller has it."""
+    the RNEA with ``fext`` alone, where the caller has it. ``fext`` is left as it was."""
     import pinocchio as pin
 
-    pair = pin.StdVec_Force()
-    for k in range(model.njoints):
-        pair.append(fext[k])
-    for j, sgn in ((fl, 1.0), (fr, -1.0)):
-        fu = sgn * np.asarray(u, dtype=np.float64)
-        pair[j] = fext[j] + data.oMi[j].actInv(pin.Force(fu, _cross(np.asarray(pts[j], dtype=np.float64), fu)))
     if base is None:
-        base = pin.rnea(model, data, q, v, a, fext).copy()
-    return pin.rnea(model, data, q, v, a, pair) - base
+        base = np.array(pin.rnea(model, data, q, v, a, fext))
+    keep = (pin.Force(fext[fl]), pin.Force(fext[fr]))  # copies: the vector's items are references
+    for j, sgn, f0 in ((fl, 1.0, keep[0]), (fr, -1.0, keep[1])):
+        fu = sgn * np.asarray(u, dtype=np.float64)
+        fext[j] = f0 + data.oMi[j].actInv(pin.Force(fu, _cross(np.asarray(pts[j], dtype=np.float64), fu)))
+    try:
+        return pin.rnea(model, data, q, v, a, fext) - base
+    finally:
+        fext[fl], fext[fr] = keep
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

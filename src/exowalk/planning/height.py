@@ -6,7 +6,7 @@ the smooth minimum of the two legs' reach heights). With eq. 13's swing the *tra
 what sets that height in early single support: the swing ankle leaves the floor at rest, 20-28
 cm behind the pelvis, and rises by millimetres while the pelvis moves on, so the pelvis dips and
 the stance knee bends to 33 deg (a person: 15-20 deg at loading, 5 deg mid-stance), which costs
-150-180 N m of knee torque. The human height changes four things and keeps the rest:
+150-180 N m of knee torque. The human height changes five things and keeps the rest:
 
 1. **The swing foot lifts in early swing** (``toe-off lift``): the swing ankle gets
    ``H b(s / T_sw)`` on top of eq. 13, ``b`` rising from lift-off (value and slope 0, curvature
@@ -64,6 +64,18 @@ the stance knee bends to 33 deg (a person: 15-20 deg at loading, 5 deg mid-stanc
    (the landing stays at 0.3 m/s). It runs into single support, so the repeated cycle starts
    where the initial step's press ends (``periodic_start`` later by ``k (press - T_ds / 2)``: the
    cycle's two halves then hold the repeated step's press only, mirror images of each other).
+
+5. **The full model's ZMP stays under the ankle** (:data:`SAGITTAL_BAND` = 0, the multibody ZMP
+   correction's forward dead band; ``gait.multibody_zmp_band_x`` set wins). The ground model's
+   ankles are passive (pitch spring 39.5 N m/rad, :mod:`exowalk.model.ground`): a stance foot's
+   centre of pressure lies at its ankle's projection to within ``k_a d_theta / F_z``, 0.7 mm per
+   degree of spring deflection at 1 kN. The paper height's band (``foot_length / 2 - 40`` mm) lets
+   the ZMP sweep the foot, -84 mm at loading to +85 mm before lift-off on the human plan: moments
+   of up to 90 N m at the ankle that the plant cannot give, which the crutch spring's pitch moment
+   and, through the pelvis, the stance hip pitch carried instead (measured, docs/interpretation.md,
+   "The paper's experiment on the floor"). Eq. 9 puts the ZMP at the ankle in single support; the
+   correction now keeps the full model's there, to its residual (-15 ... +22 mm). The lateral band
+   (3.) stays: measured, without it the hip roll is at its limit on twice the ticks.
 
 The initial step keeps eq. 13 (its swing foot starts beside the stance foot: nothing trails).
 
