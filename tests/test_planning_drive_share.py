@@ -183,7 +183,8 @@ def test_the_pair_is_no_net_wrench(q6, dy, seed):
        off=st.lists(st.floats(-40.0, 40.0), min_size=6, max_size=6))
 def test_the_pair_minimises_the_weighted_torque(q6, dy, seed, off):
     """The least-squares pair never does worse than the ZMP rule alone, is a minimum where the
-    friction cone does not bind, and with no friction it is the ZMP rule exactly."""
+    friction cone does not bind, and with no friction it is the ZMP rule exactly (the vectorised
+    path also checks, at each sample, that the pair leaves the RNEA's root rows where they were)."""
     wm = walking_model_for(config_from_dict({}))
     _, _, _, feet, m = _double_support_state(wm, np.array(q6), dy, seed)
     w = np.full(6, 61.7)

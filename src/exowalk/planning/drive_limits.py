@@ -165,49 +165,120 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
     add the internal force pair of the module docstring's (D2) that minimises
     ``sum(((tau - offset) / weights)^2)`` (``offset`` (n, 6), ``weights`` (6,)) within the friction
     cone ``mu``; None: the ZMP rule alone (no internal force). ``plain`` (n, 6), given, receives the
-    ZMP rule's torques (no internal force) from the same pass."""
+    ZMP rule's torques (no internal force) from the same pass. (``zmp_mb`` is not read: the ZMP
+    is the wrench's own.)"""
+    return stance_torques_of([(wm, support_share, internal, plain, None)], m, feet)[0]
+
+
+def stance_torques_of(jobs: list, m: dict, feet: np.ndarray) -> list[np.ndarray]:
+    """:func:`stance_torques` of several models of one kinematic tree on the same motion (the whole
+    model and the wearer's segments: the same joints, other inertias), ``jobs`` a list of
+    ``(wm, support_share, internal, plain, out)`` (``out`` (n, 6) to fill, or None); the placements
+    of the feet are computed once, and each sample's jobs run in order (a later job's ``internal``
+    offset may read an earlier job's ``out`` at that sample)."""
     import pinocchio as pin
 
-    model = wm.model
-    data = model.createData()
-    fl = model.frames[wm.frames["l_ankle"]].parentJoint  # the body that carries the sole
-    fr = model.frames[wm.frames["r_ankle"]].parentJoint
+    wm0 = jobs[0][0]
+    model0 = wm0.model
+    for job in jobs[1:]:
+        if job[0].model.nq != model0.nq or list(job[0].v_index) != list(wm0.v_index):
+            raise ValueError("stance_torques_of: the models must share one kinematic tree")
+    fl = model0.frames[wm0.frames["l_ankle"]].parentJoint  # the body that carries the sole
+    fr = model0.frames[wm0.frames["r_ankle"]].parentJoint
     n = len(m["q"])
-    out = np.empty((n, len(JOINTS)))
-    fext = pin.StdVec_Force()
-    for _ in range(model.njoints):
-        fext.append(pin.Force.Zero())
-    lift = pin.Force(np.array([0.0, 0.0, support_share * wm.mass * float(-model.gravity.linear[2])]), np.zeros(3))
-    fext[1] = lift  # the root stays upright: its frame is parallel to the world's
     # every sample's configuration (wm.config), velocity and acceleration at once
-    Q = np.zeros((n, model.nq))
+    Q = np.zeros((n, model0.nq))
     Q[:, 0:3] = m["pelvis"]
     Q[:, 6] = 1.0
-    Q[:, wm.q_index] = m["q"]
-    V = np.zeros((n, model.nv))
+    Q[:, wm0.q_index] = m["q"]
+    V = np.zeros((n, model0.nv))
     V[:, 0:3] = m["pelvis_vel"]
-    V[:, wm.v_index] = m["dq"]
-    A = np.zeros((n, model.nv))
+    V[:, wm0.v_index] = m["dq"]
+    A = np.zeros((n, model0.nv))
     A[:, 0:3] = m["pelvis_acc"]
-    A[:, wm.v_index] = m["ddq"]
-    # pass 1: what the root still needs without the feet (its row of the RNEA) and where the feet are
-    root = np.empty((n, 6))
+    A[:, wm0.v_index] = m["ddq"]
+    run = []
+    for wm, share, internal, plain, out in jobs:
+        model = wm.model
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        # the crutches' constant lift; the root stays upright: its frame is parallel to the world's
+        fext[1] = pin.Force(np.array([0.0, 0.0, share * wm.mass * float(-model.gravity.linear[2])]), np.zeros(3))
+        run.append({"wm": wm, "model": model, "data": model.createData(), "fext": fext, "internal": internal,
+                    "plain": plain, "root": np.empty((n, 6)),
+                    "out": np.empty((n, len(JOINTS))) if out is None else out})
+    # pass 1: what each root still needs without the feet (its row of the RNEA), and where the feet are
+    kin = model0.createData()
     R = np.empty((2, n, 3, 3))
     T = np.empty((2, n, 3))
     for i in range(n):
-        q = Q[i]
-        root[i] = pin.rnea(model, data, q, V[i], A[i], fext)[0:6]
-        pin.forwardKinematics(model, data, q)  # rnea works in local frames; oMi for the wrenches
+        q, v, a = Q[i], V[i], A[i]
+        pin.forwardKinematics(model0, kin, q)  # rnea works in local frames; oMi for the wrenches
         for k, j in enumerate((fl, fr)):
-            M = data.oMi[j]
+            M = kin.oMi[j]
             R[k, i] = M.rotation
             T[k, i] = M.translation
-    # the ground wrench, world, about 0 (the root is upright: its frame is the world's at the pelvis)
-    F = root[:, 0:3]
-    N = root[:, 3:6] + np.cross(Q[:, 0:3], F)
+        for r in run:
+            r["root"][i] = pin.rnea(r["model"], r["data"], q, v, a, r["fext"])[0:6]
     sup = np.asarray(m["support"]).astype(np.int64)
     dbl = sup == 0
-    share = np.where(sup > 0, 1.0, 0.0)  # the left foot's share; single support: all on the stance foot
+    for r in run:
+        r["local"], r["pts"], r["share"], r["F"] = _foot_wrenches(r["root"], Q[:, 0:3], sup, feet, R, T)
+        if r["internal"] is not None:
+            r["pair_local"], r["lo"], r["hi"] = _pairs(r["pts"], r["share"], r["F"], dbl, R, T, r["internal"][2])
+    # pass 2: the RNEA with the feet's wrenches
+    for i in range(n):
+        q, v, a = Q[i], V[i], A[i]
+        for r in run:
+            fext, local = r["fext"], r["local"]
+            fext[fl] = pin.Force(local[0, i])
+            fext[fr] = pin.Force(local[1, i])
+            tau = pin.rnea(r["model"], r["data"], q, v, a, fext)
+            out = r["out"]
+            out[i] = tau[r["wm"].v_index]
+            if r["plain"] is not None:
+                r["plain"][i] = out[i]
+            if dbl[i] and r["internal"] is not None and r["lo"][i] < r["hi"][i]:
+                out[i] = _pair_step(r, tau, i, q, v, a, fl, fr)
+    return [r["out"] for r in run]
+
+
+def _pair_step(r: dict, tau: np.ndarray, i: int, q, v, a, fl: int, fr: int) -> np.ndarray:
+    """(D2) at double-support sample ``i`` of job ``r``: the torques with the least-squares pair,
+    clipped to the cone's interval ``[lo, hi]`` (``tau``: the RNEA's full result without it)."""
+    import pinocchio as pin
+
+    base = np.array(tau[r["wm"].v_index])
+    full = np.array(tau[0:6])
+    fext, unit = r["fext"], r["pair_local"]
+    keep = (pin.Force(fext[fl]), pin.Force(fext[fr]))
+    fext[fl] = pin.Force(r["local"][0, i] + unit[0, i])
+    fext[fr] = pin.Force(r["local"][1, i] + unit[1, i])
+    with_pair = pin.rnea(r["model"], r["data"], q, v, a, fext)
+    fext[fl], fext[fr] = keep
+    g = with_pair[r["wm"].v_index] - base
+    assert abs(with_pair[0:6] - full).max() < 1e-6 * (1.0 + abs(full).max())  # no net wrench
+    offset, weights, _ = r["internal"]
+    w2 = 1.0 / np.asarray(weights, dtype=np.float64) ** 2
+    den = float(np.dot(g * g, w2))
+    if den <= 0.0:
+        return base
+    f = -float(np.dot((base - offset[i]) * g, w2)) / den
+    return base + min(max(f, r["lo"][i]), r["hi"][i]) * g
+
+
+def _foot_wrenches(root: np.ndarray, pelvis: np.ndarray, sup: np.ndarray, feet: np.ndarray, R: np.ndarray,
+                   T: np.ndarray):
+    """The ground wrench (the root rows ``root`` (n, 6), local at the upright root, about the pelvis
+    origin) carried to the feet: ``local`` (2, n, 6) each foot body's wrench in its own frame
+    (``R``, ``T`` its placements), ``pts`` (2, n, 3) the points of action in double support, the
+    left foot's ``share`` (n,) and the world force ``F`` (n, 3)."""
+    n = len(root)
+    F = root[:, 0:3]
+    N = root[:, 3:6] + np.cross(pelvis, F)  # world, about 0: the root's frame is the world's at the pelvis
+    dbl = sup == 0
+    share = np.where(sup > 0, 1.0, 0.0)  # single support: all on the stance foot
     pts = np.zeros((2, n, 3))
     tz = np.zeros(n)
     if dbl.any():
@@ -221,55 +292,43 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
         share[dbl] = sl
         pts[0, dbl, 0:2] = cl + r
         pts[1, dbl, 0:2] = cr + r
-    world = np.zeros((2, n, 6))
+    local = np.empty((2, n, 6))
     for k, sh in enumerate((share, 1.0 - share)):
         f = sh[:, None] * F
         ang = np.cross(pts[k], f)
         ang[:, 2] += sh * tz
-        # single support: the whole wrench as it is (about 0), on the stance foot
         single = ~dbl & (sh > 0.0)
-        ang[single] = N[single]
-        world[k, :, 0:3], world[k, :, 3:6] = f, ang
-    # into each foot body's frame (actInv of its placement): R^T f, R^T (n - t x f)
-    local = np.empty_like(world)
-    for k in range(2):
-        f, ang = world[k, :, 0:3], world[k, :, 3:6]
+        ang[single] = N[single]  # single support: the whole wrench as it is, on the stance foot
+        # into the foot body's frame (actInv of its placement): R^T f, R^T (n - t x f)
         local[k, :, 0:3] = np.einsum("nji,nj->ni", R[k], f)
         local[k, :, 3:6] = np.einsum("nji,nj->ni", R[k], ang - np.cross(T[k], f))
-    # pass 2: the RNEA with the feet's wrenches
-    for i in range(n):
-        fext[fl] = pin.Force(local[0, i])
-        fext[fr] = pin.Force(local[1, i])
-        tau = pin.rnea(model, data, Q[i], V[i], A[i], fext)
-        out[i] = tau[wm.v_index]
-        if plain is not None:
-            plain[i] = out[i]
-        if dbl[i] and internal is not None:
-            pin.forwardKinematics(model, data, Q[i])
-            out[i] = _with_internal_force(model, data, wm, Q[i], V[i], A[i], fext, fl, fr,
-                                          {fl: pts[0, i], fr: pts[1, i]}, (share[i], 1.0 - share[i]), F[i],
-                                          tau, internal, i)
-    return out
+    return local, pts, share, F
 
 
-def _with_internal_force(model, data, wm, q, v, a, fext, fl, fr, pts, shares, F, tau, internal, i):
-    """(D2) of the module docstring at one double-support sample: ``tau`` with the least-squares
-    internal force pair, clipped to the friction cone of both feet (``tau``: the RNEA's full result,
-    copied here: Pinocchio returns its own buffer, which the next call overwrites)."""
-    tau = np.array(tau, dtype=np.float64)
-    offset, weights, mu = internal
-    u = pair_direction(pts[fl], pts[fr])
-    lo, hi = (0.0, 0.0) if u is None else pair_bounds(u, shares, F, mu)
-    if not lo < hi:
-        return tau[wm.v_index]
-    g = pair_torque(model, data, q, v, a, fext, fl, fr, pts, u, base=tau)[wm.v_index]
-    tau = tau[wm.v_index]
-    w2 = 1.0 / np.asarray(weights, dtype=np.float64) ** 2
-    den = float(np.sum(g * g * w2))
-    if den <= 0.0:
-        return tau
-    f = -float(np.sum((tau - offset[i]) * g * w2)) / den
-    return tau + min(max(f, lo), hi) * g
+def _pairs(pts: np.ndarray, share: np.ndarray, F: np.ndarray, dbl: np.ndarray, R: np.ndarray, T: np.ndarray,
+           mu: float):
+    """The unit pair of (D2) at every sample: its wrench on each foot body in that body's frame
+    (2, n, 6; zero outside double support) and the interval ``lo``, ``hi`` (n,) of pair forces the
+    friction cones allow (empty, ``lo = hi = 0``, outside double support or where a foot has no room)."""
+    n = len(share)
+    lo, hi = np.zeros(n), np.zeros(n)
+    unit = np.zeros((2, n, 6))
+    d = pts[0, :, 0:2] - pts[1, :, 0:2]
+    nd = np.hypot(d[:, 0], d[:, 1])
+    ok = dbl & (nd > 1e-9)
+    if not ok.any():
+        return unit, lo, hi
+    u = np.zeros((n, 3))
+    u[ok, 0:2] = d[ok] / nd[ok, None]
+    a, b = pair_bounds_many(u[ok], share[ok], F[ok], mu)
+    lo[ok], hi[ok] = a, b
+    for k, sgn in enumerate((1.0, -1.0)):
+        f = sgn * u
+        ang = np.cross(pts[k], f)
+        unit[k, :, 0:3] = np.einsum("nji,nj->ni", R[k], f)
+        unit[k, :, 3:6] = np.einsum("nji,nj->ni", R[k], ang - np.cross(T[k], f))
+    unit[:, ~ok] = 0.0
+    return unit, lo, hi
 
 
 def pair_direction(p_left: np.ndarray, p_right: np.ndarray) -> np.ndarray | None:
@@ -284,15 +343,27 @@ def pair_bounds(u: np.ndarray, shares, F: np.ndarray, mu: float) -> tuple[float,
     """The interval of pair forces ``f`` (``+f u`` on the left foot, ``-f u`` on the right) that keeps
     both feet's horizontal forces ``share_i F_h +- f u`` within ``mu share_i F_z``; an empty one
     (``lo >= hi``) where a foot has no room."""
-    lo, hi = -math.inf, math.inf
-    for sgn, sh in ((1.0, shares[0]), (-1.0, shares[1])):
-        h = sh * np.asarray(F[:2], dtype=np.float64)
-        hu = float(h @ u[:2])
-        disc = hu * hu - float(h @ h) + (mu * sh * float(F[2])) ** 2
-        if disc <= 0.0:
-            return 0.0, 0.0
-        root = math.sqrt(disc)
-        lo, hi = max(lo, -sgn * hu - root), min(hi, -sgn * hu + root)
+    lo, hi = pair_bounds_many(np.asarray(u, dtype=np.float64)[None], np.array([float(shares[0])]),
+                              np.asarray(F, dtype=np.float64)[None], mu)
+    return float(lo[0]), float(hi[0])
+
+
+def pair_bounds_many(u: np.ndarray, sl: np.ndarray, F: np.ndarray, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_bounds` at many samples: ``u`` (m, 3), the left share ``sl`` (m,), ``F`` (m, 3)."""
+    lo = np.full(len(sl), -np.inf)
+    hi = np.full(len(sl), np.inf)
+    empty = np.zeros(len(sl), dtype=bool)
+    for sgn, sh in ((1.0, sl), (-1.0, 1.0 - sl)):
+        h = sh[:, None] * F[:, 0:2]  # this foot's horizontal force before the pair
+        hu = np.sum(h * u[:, 0:2], axis=1)
+        disc = hu * hu - np.sum(h * h, axis=1) + (mu * sh * F[:, 2]) ** 2
+        empty |= disc <= 0.0
+        root = np.sqrt(np.maximum(disc, 0.0))
+        lo = np.maximum(lo, -sgn * hu - root)
+        hi = np.minimum(hi, -sgn * hu + root)
+    empty |= ~(lo < hi)
+    lo[empty] = 0.0
+    hi[empty] = 0.0
     return lo, hi
 
 
@@ -368,17 +439,29 @@ def drive_torques(cfg: ExowalkConfig, wm, plan) -> dict:
     d = drive_params(cfg.plant.drive)
     kind, e = wearer_effort(cfg)
     n = len(corr.t)
-    his = np.zeros((n, len(JOINTS)))
-    if e.any():
-        his = stance_torques(his_model_for(cfg), corr.motion, None, feet)
     whole = np.empty((n, len(JOINTS)))
+    his = np.zeros((n, len(JOINTS)))
+    drive = np.empty((n, len(JOINTS)))
     lim = np.asarray(d.torque_limit, dtype=np.float64)
-    drive = stance_torques(wm, corr.motion, corr.zmp_mb, feet, share,
-                           internal=(e * his, lim, float(cfg.plant.ground.friction)), plain=whole)
+    mu = float(cfg.plant.ground.friction)
+    jobs = [(wm, share, (_Scaled(e, his), lim, mu), whole, drive)]
+    if e.any():  # his walk (his own ground wrench, no crutch), one sample ahead of the whole's pair
+        jobs.insert(0, (his_model_for(cfg), 0.0, None, None, his))
+    stance_torques_of(jobs, corr.motion, feet)
     dq = corr.motion["dq"]
     fric = d.viscous * dq + d.coulomb * np.sign(dq)
     return {"t": corr.t, "drive": drive - e * his + fric, "whole": whole + fric, "his": his, "effort": e,
             "kind": kind}
+
+
+class _Scaled:
+    """``e * tau[i]`` on indexing: the pair's offset read from a torque table as it fills."""
+
+    def __init__(self, e: np.ndarray, tau: np.ndarray):
+        self.e, self.tau = e, tau
+
+    def __getitem__(self, i):
+        return self.e * self.tau[i]
 
 
 def _peaks(tau: np.ndarray, t: np.ndarray, limit) -> dict:
