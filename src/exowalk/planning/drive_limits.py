@@ -33,6 +33,27 @@ centres (linear weight transfer, clipped to [0, 1]); each foot's force acts at i
 shifted by the same vector, so that the shares' centre of pressure is the ZMP, and the
 vertical moment is split in the same ratio. The feet are rigid on the shanks (the check's
 model has no ankle joint), no crutch or body-weight support carries anything (conservative).
+
+**The drive's share** (:func:`torque_check`). The wearer walks with the exoskeleton and gives
+``e_j`` (``wearer.effort``, :func:`~exowalk.model.wearer_defaults.wearer_params`) of his own
+walk's torque ``tau_his`` (the inverse dynamics of his segments alone along the plan, his own
+ground wrench split by the same ZMP rule: exactly the ``tau_walk`` the plant's wearer adds,
+:func:`~exowalk.model.wearer_intent.walk_torque_table`), so the drive must give
+
+    tau_drive = tau_whole - e * tau_his + b qdot + tau_c sign(qdot)                    (D1)
+
+per joint (``passive``: ``e = 0``, the whole model). In single support ``tau_whole`` is fixed by
+the motion. In double support the two feet leave one force free: a pair ``+f u`` on the left
+foot and ``-f u`` on the right, ``u`` the horizontal unit vector from the right foot's centre to
+the left's, adds no net wrench (equal and opposite, on a line through both points of action) and
+changes only the joint torques, ``tau(f) = tau(0) + f g``. The check takes the ``f`` that
+minimises ``sum_j ((tau_j(f) - e_j tau_his,j) / tau_max,j)^2`` (D2, least squares, closed form
+``f = -sum r_j g_j / w_j^2 / sum g_j^2 / w_j^2``), clipped so that both feet's horizontal forces
+stay inside the friction cone ``mu f_z`` (``plant.ground.friction``): the least the drive must
+give over the splits the floor allows (a position-controlled leg does not choose its internal
+force; the ZMP rule alone is ``f = 0``). ``meta["drive_limits"]`` keeps the whole model's peaks
+(``peak_torque_whole``, no wearer effort, ``f = 0``: the figure before D1) beside the drive's
+(``peak_torque``, which the limit is judged on).
 """
 
 from __future__ import annotations
@@ -96,9 +117,43 @@ def walking_model_for(cfg: ExowalkConfig):
     return _walking_model(json.dumps(d, sort_keys=True))
 
 
+@lru_cache(maxsize=8)
+def _his_model(key: str):
+    from exowalk.config import config_from_dict
+    from exowalk.model.description import describe
+    from exowalk.model.multibody import walking_model
+    from exowalk.model.wearer_intent import description_part
+
+    cfg = config_from_dict(json.loads(key))
+    return walking_model(cfg, description_part(describe(cfg), "wearer"))
+
+
+def his_model_for(cfg: ExowalkConfig):
+    """The free-floating model of the wearer's segments alone (his head-arms-trunk on the pelvis),
+    as :func:`~exowalk.model.wearer_intent.walk_torque_table` builds it (cached per body + plant);
+    None for a user's model."""
+    if cfg.plant.user_model is not None:
+        return None
+    d = json.loads(plan_key(cfg))
+    d.pop("gait")
+    return _his_model(json.dumps(d, sort_keys=True))
+
+
+def wearer_effort(cfg: ExowalkConfig) -> tuple[str, np.ndarray]:
+    """His kind and the share ``e_j`` of his walk's torque he gives per joint (zeros for a
+    ``passive`` wearer or a user's model, which has no wearer parts)."""
+    from exowalk.model.wearer_defaults import wearer_params
+
+    if cfg.plant.user_model is not None:
+        return "passive", np.zeros(len(JOINTS))
+    p = wearer_params(cfg)
+    return p.kind, (np.zeros(len(JOINTS)) if p.kind == "passive" else np.array(p.effort, dtype=np.float64))
+
+
 # ---------------------------------------------------------------- the torque check
 
-def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_share: float = 0.0) -> np.ndarray:
+def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_share: float = 0.0,
+                   internal: tuple | None = None, plain: np.ndarray | None = None) -> np.ndarray:
     """Joint torques (n, 6) of the motion ``m`` (``pelvis``, ``pelvis_vel``, ``pelvis_acc``, ``q``,
     ``dq``, ``ddq``, ``support``) with the ground wrench on the stance foot / feet.
 
@@ -106,58 +161,229 @@ def stance_torques(wm, m: dict, zmp_mb: np.ndarray, feet: np.ndarray, support_sh
     an upward force of this share of the total weight on the pelvis (the crutches'
     ``plant.ground.crutch.weight_support``). The ground wrench is what the root row of the RNEA
     still needs, carried to the feet (module docstring for double support), so that the root
-    row of the returned torques vanishes."""
+    row of the returned torques vanishes. ``internal = (offset, weights, mu)``: in double support
+    add the internal force pair of the module docstring's (D2) that minimises
+    ``sum(((tau - offset) / weights)^2)`` (``offset`` (n, 6), ``weights`` (6,)) within the friction
+    cone ``mu``; None: the ZMP rule alone (no internal force). ``plain`` (n, 6), given, receives the
+    ZMP rule's torques (no internal force) from the same pass. (``zmp_mb`` is not read: the ZMP
+    is the wrench's own.)"""
+    return stance_torques_of([(wm, support_share, internal, plain, None)], m, feet)[0]
+
+
+def stance_torques_of(jobs: list, m: dict, feet: np.ndarray) -> list[np.ndarray]:
+    """:func:`stance_torques` of several models of one kinematic tree on the same motion (the whole
+    model and the wearer's segments: the same joints, other inertias), ``jobs`` a list of
+    ``(wm, support_share, internal, plain, out)`` (``out`` (n, 6) to fill, or None); the placements
+    of the feet are computed once, and each sample's jobs run in order (a later job's ``internal``
+    offset may read an earlier job's ``out`` at that sample)."""
     import pinocchio as pin
 
-    model = wm.model
-    data = model.createData()
-    fl = model.frames[wm.frames["l_ankle"]].parentJoint  # the body that carries the sole
-    fr = model.frames[wm.frames["r_ankle"]].parentJoint
+    wm0 = jobs[0][0]
+    model0 = wm0.model
+    for job in jobs[1:]:
+        if job[0].model.nq != model0.nq or list(job[0].v_index) != list(wm0.v_index):
+            raise ValueError("stance_torques_of: the models must share one kinematic tree")
+    fl = model0.frames[wm0.frames["l_ankle"]].parentJoint  # the body that carries the sole
+    fr = model0.frames[wm0.frames["r_ankle"]].parentJoint
     n = len(m["q"])
-    out = np.empty((n, len(JOINTS)))
-    fext = pin.StdVec_Force()
-    for _ in range(model.njoints):
-        fext.append(pin.Force.Zero())
-    lift = pin.Force(np.array([0.0, 0.0, support_share * wm.mass * float(-model.gravity.linear[2])]), np.zeros(3))
-    fext[1] = lift  # the root stays upright: its frame is parallel to the world's
     # every sample's configuration (wm.config), velocity and acceleration at once
-    Q = np.zeros((n, model.nq))
+    Q = np.zeros((n, model0.nq))
     Q[:, 0:3] = m["pelvis"]
     Q[:, 6] = 1.0
-    Q[:, wm.q_index] = m["q"]
-    V = np.zeros((n, model.nv))
+    Q[:, wm0.q_index] = m["q"]
+    V = np.zeros((n, model0.nv))
     V[:, 0:3] = m["pelvis_vel"]
-    V[:, wm.v_index] = m["dq"]
-    A = np.zeros((n, model.nv))
+    V[:, wm0.v_index] = m["dq"]
+    A = np.zeros((n, model0.nv))
     A[:, 0:3] = m["pelvis_acc"]
-    A[:, wm.v_index] = m["ddq"]
+    A[:, wm0.v_index] = m["ddq"]
+    run = []
+    for wm, share, internal, plain, out in jobs:
+        model = wm.model
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        # the crutches' constant lift; the root stays upright: its frame is parallel to the world's
+        fext[1] = pin.Force(np.array([0.0, 0.0, share * wm.mass * float(-model.gravity.linear[2])]), np.zeros(3))
+        run.append({"wm": wm, "model": model, "data": model.createData(), "fext": fext, "internal": internal,
+                    "plain": plain, "root": np.empty((n, 6)),
+                    "out": np.empty((n, len(JOINTS))) if out is None else out})
+    # pass 1: what each root still needs without the feet (its row of the RNEA), and where the feet are
+    kin = model0.createData()
+    R = np.empty((2, n, 3, 3))
+    T = np.empty((2, n, 3))
     for i in range(n):
         q, v, a = Q[i], V[i], A[i]
-        fext[fl] = fext[fr] = pin.Force.Zero()
-        tau0 = pin.rnea(model, data, q, v, a, fext)
-        pin.forwardKinematics(model, data, q)  # rnea works in local frames; oMi for the wrenches
-        W = data.oMi[1].act(pin.Force(tau0[0:3], tau0[3:6]))  # the ground wrench, world, about 0
-        F, N = W.linear, W.angular
-        s = int(m["support"][i])
-        if s != 0:
-            wrench = {fl: W, fr: None} if s > 0 else {fl: None, fr: W}
-        else:
-            p = np.array([-N[1] / F[2], N[0] / F[2]])  # ZMP of the wrench (ground z = 0)
-            tz = N[2] - (p[0] * F[1] - p[1] * F[0])
-            cl, cr = feet[i, 0], feet[i, 1]
-            d = cl - cr
-            sl = float(np.clip((p - cr) @ d / (d @ d), 0.0, 1.0))
-            r = p - (sl * cl + (1.0 - sl) * cr)
-            wrench = {}
-            for j, sh, c in ((fl, sl, cl), (fr, 1.0 - sl, cr)):
-                pt = np.array([c[0] + r[0], c[1] + r[1], 0.0])
-                f = sh * F
-                wrench[j] = pin.Force(f, _cross(pt, f) + np.array([0.0, 0.0, sh * tz]))
-        for j in (fl, fr):
-            fext[j] = data.oMi[j].actInv(wrench[j]) if wrench.get(j) is not None else pin.Force.Zero()
-        tau = pin.rnea(model, data, q, v, a, fext)
-        out[i] = tau[wm.v_index]
-    return out
+        pin.forwardKinematics(model0, kin, q)  # rnea works in local frames; oMi for the wrenches
+        for k, j in enumerate((fl, fr)):
+            M = kin.oMi[j]
+            R[k, i] = M.rotation
+            T[k, i] = M.translation
+        for r in run:
+            r["root"][i] = pin.rnea(r["model"], r["data"], q, v, a, r["fext"])[0:6]
+    sup = np.asarray(m["support"]).astype(np.int64)
+    dbl = sup == 0
+    for r in run:
+        r["local"], r["pts"], r["share"], r["F"] = _foot_wrenches(r["root"], Q[:, 0:3], sup, feet, R, T)
+        if r["internal"] is not None:
+            r["pair_local"], r["lo"], r["hi"] = _pairs(r["pts"], r["share"], r["F"], dbl, R, T, r["internal"][2])
+    # pass 2: the RNEA with the feet's wrenches
+    for i in range(n):
+        q, v, a = Q[i], V[i], A[i]
+        for r in run:
+            fext, local = r["fext"], r["local"]
+            fext[fl] = pin.Force(local[0, i])
+            fext[fr] = pin.Force(local[1, i])
+            tau = pin.rnea(r["model"], r["data"], q, v, a, fext)
+            out = r["out"]
+            out[i] = tau[r["wm"].v_index]
+            if r["plain"] is not None:
+                r["plain"][i] = out[i]
+            if dbl[i] and r["internal"] is not None and r["lo"][i] < r["hi"][i]:
+                out[i] = _pair_step(r, tau, i, q, v, a, fl, fr)
+    return [r["out"] for r in run]
+
+
+def _pair_step(r: dict, tau: np.ndarray, i: int, q, v, a, fl: int, fr: int) -> np.ndarray:
+    """(D2) at double-support sample ``i`` of job ``r``: the torques with the least-squares pair,
+    clipped to the cone's interval ``[lo, hi]`` (``tau``: the RNEA's full result without it)."""
+    import pinocchio as pin
+
+    base = np.array(tau[r["wm"].v_index])
+    full = np.array(tau[0:6])
+    fext, unit = r["fext"], r["pair_local"]
+    keep = (pin.Force(fext[fl]), pin.Force(fext[fr]))
+    fext[fl] = pin.Force(r["local"][0, i] + unit[0, i])
+    fext[fr] = pin.Force(r["local"][1, i] + unit[1, i])
+    with_pair = pin.rnea(r["model"], r["data"], q, v, a, fext)
+    fext[fl], fext[fr] = keep
+    g = with_pair[r["wm"].v_index] - base
+    assert abs(with_pair[0:6] - full).max() < 1e-6 * (1.0 + abs(full).max())  # no net wrench
+    offset, weights, _ = r["internal"]
+    w2 = 1.0 / np.asarray(weights, dtype=np.float64) ** 2
+    den = float(np.dot(g * g, w2))
+    if den <= 0.0:
+        return base
+    f = -float(np.dot((base - offset[i]) * g, w2)) / den
+    return base + min(max(f, r["lo"][i]), r["hi"][i]) * g
+
+
+def _foot_wrenches(root: np.ndarray, pelvis: np.ndarray, sup: np.ndarray, feet: np.ndarray, R: np.ndarray,
+                   T: np.ndarray):
+    """The ground wrench (the root rows ``root`` (n, 6), local at the upright root, about the pelvis
+    origin) carried to the feet: ``local`` (2, n, 6) each foot body's wrench in its own frame
+    (``R``, ``T`` its placements), ``pts`` (2, n, 3) the points of action in double support, the
+    left foot's ``share`` (n,) and the world force ``F`` (n, 3)."""
+    n = len(root)
+    F = root[:, 0:3]
+    N = root[:, 3:6] + np.cross(pelvis, F)  # world, about 0: the root's frame is the world's at the pelvis
+    dbl = sup == 0
+    share = np.where(sup > 0, 1.0, 0.0)  # single support: all on the stance foot
+    pts = np.zeros((2, n, 3))
+    tz = np.zeros(n)
+    if dbl.any():
+        Fd, Nd = F[dbl], N[dbl]
+        p = np.column_stack([-Nd[:, 1] / Fd[:, 2], Nd[:, 0] / Fd[:, 2]])  # ZMP of the wrench (ground z = 0)
+        tz[dbl] = Nd[:, 2] - (p[:, 0] * Fd[:, 1] - p[:, 1] * Fd[:, 0])
+        cl, cr = feet[dbl, 0], feet[dbl, 1]
+        d = cl - cr
+        sl = np.clip(np.sum((p - cr) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+        r = p - (sl[:, None] * cl + (1.0 - sl[:, None]) * cr)
+        share[dbl] = sl
+        pts[0, dbl, 0:2] = cl + r
+        pts[1, dbl, 0:2] = cr + r
+    local = np.empty((2, n, 6))
+    for k, sh in enumerate((share, 1.0 - share)):
+        f = sh[:, None] * F
+        ang = np.cross(pts[k], f)
+        ang[:, 2] += sh * tz
+        single = ~dbl & (sh > 0.0)
+        ang[single] = N[single]  # single support: the whole wrench as it is, on the stance foot
+        # into the foot body's frame (actInv of its placement): R^T f, R^T (n - t x f)
+        local[k, :, 0:3] = np.einsum("nji,nj->ni", R[k], f)
+        local[k, :, 3:6] = np.einsum("nji,nj->ni", R[k], ang - np.cross(T[k], f))
+    return local, pts, share, F
+
+
+def _pairs(pts: np.ndarray, share: np.ndarray, F: np.ndarray, dbl: np.ndarray, R: np.ndarray, T: np.ndarray,
+           mu: float):
+    """The unit pair of (D2) at every sample: its wrench on each foot body in that body's frame
+    (2, n, 6; zero outside double support) and the interval ``lo``, ``hi`` (n,) of pair forces the
+    friction cones allow (empty, ``lo = hi = 0``, outside double support or where a foot has no room)."""
+    n = len(share)
+    lo, hi = np.zeros(n), np.zeros(n)
+    unit = np.zeros((2, n, 6))
+    d = pts[0, :, 0:2] - pts[1, :, 0:2]
+    nd = np.hypot(d[:, 0], d[:, 1])
+    ok = dbl & (nd > 1e-9)
+    if not ok.any():
+        return unit, lo, hi
+    u = np.zeros((n, 3))
+    u[ok, 0:2] = d[ok] / nd[ok, None]
+    a, b = pair_bounds_many(u[ok], share[ok], F[ok], mu)
+    lo[ok], hi[ok] = a, b
+    for k, sgn in enumerate((1.0, -1.0)):
+        f = sgn * u
+        ang = np.cross(pts[k], f)
+        unit[k, :, 0:3] = np.einsum("nji,nj->ni", R[k], f)
+        unit[k, :, 3:6] = np.einsum("nji,nj->ni", R[k], ang - np.cross(T[k], f))
+    unit[:, ~ok] = 0.0
+    return unit, lo, hi
+
+
+def pair_direction(p_left: np.ndarray, p_right: np.ndarray) -> np.ndarray | None:
+    """The horizontal unit vector from the right foot's point of action to the left's (3,), None
+    where they coincide."""
+    d = np.asarray(p_left[:2], dtype=np.float64) - np.asarray(p_right[:2], dtype=np.float64)
+    nd = math.hypot(d[0], d[1])
+    return None if nd < 1e-9 else np.array([d[0] / nd, d[1] / nd, 0.0])
+
+
+def pair_bounds(u: np.ndarray, shares, F: np.ndarray, mu: float) -> tuple[float, float]:
+    """The interval of pair forces ``f`` (``+f u`` on the left foot, ``-f u`` on the right) that keeps
+    both feet's horizontal forces ``share_i F_h +- f u`` within ``mu share_i F_z``; an empty one
+    (``lo >= hi``) where a foot has no room."""
+    lo, hi = pair_bounds_many(np.asarray(u, dtype=np.float64)[None], np.array([float(shares[0])]),
+                              np.asarray(F, dtype=np.float64)[None], mu)
+    return float(lo[0]), float(hi[0])
+
+
+def pair_bounds_many(u: np.ndarray, sl: np.ndarray, F: np.ndarray, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_bounds` at many samples: ``u`` (m, 3), the left share ``sl`` (m,), ``F`` (m, 3)."""
+    lo = np.full(len(sl), -np.inf)
+    hi = np.full(len(sl), np.inf)
+    empty = np.zeros(len(sl), dtype=bool)
+    for sgn, sh in ((1.0, sl), (-1.0, 1.0 - sl)):
+        h = sh[:, None] * F[:, 0:2]  # this foot's horizontal force before the pair
+        hu = np.sum(h * u[:, 0:2], axis=1)
+        disc = hu * hu - np.sum(h * h, axis=1) + (mu * sh * F[:, 2]) ** 2
+        empty |= disc <= 0.0
+        root = np.sqrt(np.maximum(disc, 0.0))
+        lo = np.maximum(lo, -sgn * hu - root)
+        hi = np.minimum(hi, -sgn * hu + root)
+    empty |= ~(lo < hi)
+    lo[empty] = 0.0
+    hi[empty] = 0.0
+    return lo, hi
+
+
+def pair_torque(model, data, q, v, a, fext, fl, fr, pts, u, base: np.ndarray | None = None) -> np.ndarray:
+    """The generalised forces (nv,) of a unit pair ``+u`` on body ``fl`` at ``pts[fl]`` and ``-u`` on
+    ``fr`` at ``pts[fr]`` (world points on the ground): the change of the RNEA's result, whose root
+    rows are zero (the pair is no net wrench). ``data.oMi`` must hold ``q``'s placements; ``base``:
+    the RNEA with ``fext`` alone, where the caller has it. ``fext`` is left as it was."""
+    import pinocchio as pin
+
+    if base is None:
+        base = np.array(pin.rnea(model, data, q, v, a, fext))
+    keep = (pin.Force(fext[fl]), pin.Force(fext[fr]))  # copies: the vector's items are references
+    for j, sgn, f0 in ((fl, 1.0, keep[0]), (fr, -1.0, keep[1])):
+        fu = sgn * np.asarray(u, dtype=np.float64)
+        fext[j] = f0 + data.oMi[j].actInv(pin.Force(fu, _cross(np.asarray(pts[j], dtype=np.float64), fu)))
+    try:
+        return pin.rnea(model, data, q, v, a, fext) - base
+    finally:
+        fext[fl], fext[fr] = keep
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -197,8 +423,11 @@ def static_hip_roll(wm, limit_nm: float, share: float = 0.0, side: str = "l") ->
             "share_needed": max(0.0, (tau - limit_nm) / relief), "limit_nm": float(limit_nm)}
 
 
-def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
-    """Peak drive torque per joint (RNEA + friction) on the plan's coarse grid."""
+def drive_torques(cfg: ExowalkConfig, wm, plan) -> dict:
+    """The torques of the module docstring's (D1)-(D2) on the plan's coarse grid (``plan.correction``):
+    ``t`` (n,), ``drive`` (n, 6) the drive's share with its friction, ``whole`` (n, 6) the whole
+    model's (ZMP rule, no wearer effort) with the same friction, ``his`` (n, 6) his own walk's
+    (zeros when he gives nothing), ``effort`` (6,), ``kind``."""
     from exowalk.model.drive import drive_params
 
     corr = plan.correction
@@ -207,13 +436,53 @@ def torque_check(cfg: ExowalkConfig, wm, plan) -> dict:
     i = np.clip(np.searchsorted(fs.t_end, tau_g, side="right"), 0, fs.n - 1)
     feet = _feet(fs, i, tau_g, corr.support)
     share = float(cfg.plant.ground.crutch.weight_support)
-    tau = stance_torques(wm, corr.motion, corr.zmp_mb, feet, share)
     d = drive_params(cfg.plant.drive)
+    kind, e = wearer_effort(cfg)
+    n = len(corr.t)
+    whole = np.empty((n, len(JOINTS)))
+    his = np.zeros((n, len(JOINTS)))
+    drive = np.empty((n, len(JOINTS)))
+    lim = np.asarray(d.torque_limit, dtype=np.float64)
+    mu = float(cfg.plant.ground.friction)
+    jobs = [(wm, share, (_Scaled(e, his), lim, mu), whole, drive)]
+    if e.any():  # his walk (his own ground wrench, no crutch), one sample ahead of the whole's pair
+        jobs.insert(0, (his_model_for(cfg), 0.0, None, None, his))
+    stance_torques_of(jobs, corr.motion, feet)
     dq = corr.motion["dq"]
-    tau = tau + d.viscous * dq + d.coulomb * np.sign(dq)
+    fric = d.viscous * dq + d.coulomb * np.sign(dq)
+    return {"t": corr.t, "drive": drive - e * his + fric, "whole": whole + fric, "his": his, "effort": e,
+            "kind": kind}
+
+
+class _Scaled:
+    """``e * tau[i]`` on indexing: the pair's offset read from a torque table as it fills."""
+
+    def __init__(self, e: np.ndarray, tau: np.ndarray):
+        self.e, self.tau = e, tau
+
+    def __getitem__(self, i):
+        return self.e * self.tau[i]
+
+
+def _peaks(tau: np.ndarray, t: np.ndarray, limit) -> dict:
     k = np.abs(tau).argmax(axis=0)
-    return {j: {"peak_nm": float(abs(tau[k[c], c])), "t_s": float(corr.t[k[c]]),
-                "limit_nm": float(d.torque_limit[c])} for c, j in enumerate(JOINTS)}
+    return {j: {"peak_nm": float(abs(tau[k[c], c])), "t_s": float(t[k[c]]),
+                "limit_nm": float(limit[c])} for c, j in enumerate(JOINTS)}
+
+
+def torque_check(cfg: ExowalkConfig, wm, plan, full: bool = False) -> dict:
+    """Peak drive torque per joint on the plan's coarse grid: (D1)-(D2) of the module docstring,
+    ``{joint: {peak_nm, t_s, limit_nm}}``; ``full``: ``{"drive": ..., "whole": ..., "effort": ...,
+    "kind": ...}`` with the whole model's peaks too."""
+    from exowalk.model.drive import drive_params
+
+    r = drive_torques(cfg, wm, plan)
+    lim = drive_params(cfg.plant.drive).torque_limit
+    drive = _peaks(r["drive"], r["t"], lim)
+    if not full:
+        return drive
+    return {"drive": drive, "whole": _peaks(r["whole"], r["t"], lim),
+            "effort": {j: float(r["effort"][c]) for c, j in enumerate(JOINTS)}, "kind": r["kind"]}
 
 
 def _feet(fs, i, tau, support) -> np.ndarray:
@@ -486,7 +755,8 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     else:
         plan = plan_literal(run, tile, wm, correct)
     ground = condition(cfg) == "ground"
-    torques = torque_check(run, wm, plan) if (ground and wm is not None) else None
+    check = torque_check(run, wm, plan, full=True) if (ground and wm is not None) else None
+    torques = None if check is None else check["drive"]
     peaks, times = speed_peaks(plan)
     violations = [f"{j} needs {peaks[c]:.2f} rad/s at t = {times[c]:.2f} s; the drive gives "
                   f"{vlim:.2f} rad/s ({cfg.plant.drive.max_motor_speed_rpm:g} r/min / {cfg.plant.drive.ratio:g})"
@@ -496,21 +766,31 @@ def plan_within_limits(cfg: ExowalkConfig, tile: bool, plan_literal):
     over_torque = [] if torques is None else [
         f"{j} needs {r['peak_nm']:.1f} N m at t = {r['t_s']:.2f} s; the drive gives {r['limit_nm']:.1f} N m"
         for j, r in torques.items() if r["peak_nm"] > r["limit_nm"]]
-    _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct)
+    _annotate(plan, run, cfg, vlim, d, enforce, notes, check, violations, over_torque, correct)
     return plan
 
 
 def _hip_roll(cfg, d, share: float) -> dict | None:
+    """:func:`static_hip_roll` of the whole model, with the drive's share of it (D1): the whole
+    minus the wearer's effort times the same closed form on his own segments (``drive_nm``;
+    ``wearer_nm`` his quiet single-support hip roll torque)."""
     wm = walking_model_for(cfg)
     if wm is None:
         return None
     c = JOINTS.index("lhr")
-    return static_hip_roll(wm, float(d.torque_limit[c]), share)
+    out = static_hip_roll(wm, float(d.torque_limit[c]), share)
+    _, e = wearer_effort(cfg)
+    his = static_hip_roll(his_model_for(cfg), float(d.torque_limit[c]))["torque_nm"] if e[c] > 0.0 else 0.0
+    out["wearer_nm"] = his
+    out["wearer_effort"] = float(e[c])
+    out["drive_nm"] = max(out["with_support_nm"] - e[c] * his, 0.0)
+    return out
 
 
-def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over_torque, correct) -> None:
+def _annotate(plan, run, cfg, vlim, d, enforce, notes, check, violations, over_torque, correct) -> None:
     meta = plan.meta
     share = float(cfg.plant.ground.crutch.weight_support)
+    torques = None if check is None else check["drive"]
     meta["drive_limits"] = {
         "enforced": enforce,
         "speed_limit_rad_s": vlim,
@@ -520,6 +800,9 @@ def _annotate(plan, run, cfg, vlim, d, enforce, notes, torques, violations, over
         "torque_checked": torques is not None,
         "torque_weight_support": share if torques is not None else None,
         "peak_torque": torques,
+        "peak_torque_whole": None if check is None else check["whole"],
+        "wearer_effort": None if check is None else check["effort"],
+        "wearer_kind": None if check is None else check["kind"],
         "torque_feasible": None if torques is None else not over_torque,
         "torque_violations": over_torque,
         "hip_roll_static": _hip_roll(cfg, d, share) if torques is not None else None,

@@ -6,7 +6,7 @@ the smooth minimum of the two legs' reach heights). With eq. 13's swing the *tra
 what sets that height in early single support: the swing ankle leaves the floor at rest, 20-28
 cm behind the pelvis, and rises by millimetres while the pelvis moves on, so the pelvis dips and
 the stance knee bends to 33 deg (a person: 15-20 deg at loading, 5 deg mid-stance), which costs
-150-180 N m of knee torque. The human height changes four things and keeps the rest:
+150-180 N m of knee torque. The human height changes five things and keeps the rest:
 
 1. **The swing foot lifts in early swing** (``toe-off lift``): the swing ankle gets
    ``H b(s / T_sw)`` on top of eq. 13, ``b`` rising from lift-off (value and slope 0, curvature
@@ -65,6 +65,18 @@ the stance knee bends to 33 deg (a person: 15-20 deg at loading, 5 deg mid-stanc
    where the initial step's press ends (``periodic_start`` later by ``k (press - T_ds / 2)``: the
    cycle's two halves then hold the repeated step's press only, mirror images of each other).
 
+5. **The full model's ZMP stays under the ankle** (:data:`SAGITTAL_BAND` = 0, the multibody ZMP
+   correction's forward dead band; ``gait.multibody_zmp_band_x`` set wins). The ground model's
+   ankles are passive (pitch spring 39.5 N m/rad, :mod:`exowalk.model.ground`): a stance foot's
+   centre of pressure lies at its ankle's projection to within ``k_a d_theta / F_z``, 0.7 mm per
+   degree of spring deflection at 1 kN. The paper height's band (``foot_length / 2 - 40`` mm) lets
+   the ZMP sweep the foot, -84 mm at loading to +85 mm before lift-off on the human plan: moments
+   of up to 90 N m at the ankle that the plant cannot give, which the crutch spring's pitch moment
+   and, through the pelvis, the stance hip pitch carried instead (measured, docs/interpretation.md,
+   "The paper's experiment on the floor"). Eq. 9 puts the ZMP at the ankle in single support; the
+   correction now keeps the full model's there, to its residual (-15 ... +22 mm). The lateral band
+   (3.) stays: measured, without it the hip roll is at its limit on twice the ticks.
+
 The initial step keeps eq. 13 (its swing foot starts beside the stance foot: nothing trails).
 
 **What stays.** The footsteps, the DCM reference, eq. 9's ZMP and the COM of eq. 6 are the
@@ -102,8 +114,18 @@ TOE_FALL = (0.45, 0.85)  # ... and falls back to eq. 13 between these shares (th
 MIN_DS_SHARE = 0.3  # the double support is never shorter than this share of gait.T_t
 PRESS_SHARE = 1.0  # the landing's press lasts max(T_ds / 2, PRESS_SHARE gait.T_t) (module docstring, 4.)
 LATERAL_BAND = 0.02  # [m] the multibody ZMP correction's lateral dead band (planning/mbzmp.py)
+SAGITTAL_BAND = 0.0  # [m] its forward / backward dead band: the passive ankle's CoP (module docstring, 5.)
 
 Jet = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def sagittal_band(band_x: float | None, human: bool) -> float | None:
+    """The multibody ZMP correction's forward dead band: ``gait.multibody_zmp_band_x`` where set,
+    else :data:`SAGITTAL_BAND` for the human height (5. of the module docstring) and None (the
+    correction's own default, ``foot_length / 2 - 40`` mm) for the paper's."""
+    if band_x is not None:
+        return float(band_x)
+    return SAGITTAL_BAND if human else None
 
 
 def leg_length(knee: float, l1: float, l2: float) -> float:
