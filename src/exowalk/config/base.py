@@ -198,6 +198,13 @@ def _problem(rng: Range, is_list: bool, integer: bool) -> str:
 
 
 def _check(v: Any, rng: Range, is_list: bool, integer: bool) -> None:
+    if isinstance(v, dict):  # a table of numbers: the error names the key
+        for key, x in v.items():
+            try:
+                _check(x, rng, is_list, integer)
+            except ValueError as err:
+                raise ValueError(f"{key}: {err}") from None
+        return
     for x in _numbers(v):
         try:
             ok = rng.holds(float(x))
@@ -304,7 +311,9 @@ class StrictModel(BaseModel):
             out = handler(v)
         except ValidationError as err:  # "abc", 1.5 for an int: the same one line with the range
             if all(e["type"] in _NUMBER_ERRORS for e in err.errors()):
-                raise ValueError(_problem(rng, is_list, integer)) from None
+                where = err.errors()[0].get("loc", ())
+                key = f"{where[0]}: " if isinstance(v, dict) and where else ""  # a table's key
+                raise ValueError(key + _problem(rng, is_list, integer)) from None
             raise
         _check(out, rng, is_list, integer)  # ... and as parsed ("inf" as a string parses to inf)
         return out
