@@ -245,6 +245,7 @@ class ButtonsConfig(StrictModel):
     bits: dict[str, int] = Field(
         default_factory=lambda: {"start": 17, "stop": 18, "faster": 19, "slower": 20},
         description="command -> bit of 0x60FD (bits 16-31 are the manufacturer's inputs; 16 is the e-stop input)",
+        json_schema_extra=each(ge=0, le=31),
     )
     debounce_ms: float = Field(20.0, ge=0.0, le=1000.0, description="a press must hold this long to count [ms]")
 
