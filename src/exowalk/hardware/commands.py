@@ -9,16 +9,16 @@ each name to the session (:mod:`~exowalk.hardware.session`), which accepts or re
 
 The vocabulary (:data:`COMMANDS`), the same for every source:
 
-========== ===================================================================================
-``start``  standing -> walking: the walk begins (its weight shift first).
-``stop``   walking -> stopping -> standing: the current step ends, the stopping step follows.
-           In standing, a stop ends the session: the torque fades (standing -> fade -> off).
-``faster`` walking: the next step is walked ``1 + hardware.adjust.speed_step`` times faster.
-``slower`` walking: ... that much slower.
-``longer`` walking: the next step is ``hardware.adjust.step_step`` (a share) longer.
-``shorter``walking: ... that much shorter.
-``estop``  any state -> e-stop (the supervisor's safe state: damp, then off).
-========== ===================================================================================
+=========== ==================================================================================
+``start``   standing -> walking: the walk begins (its weight shift first).
+``stop``    walking -> stopping -> standing: the current step ends, the stopping step follows.
+            In standing, a stop ends the session: the torque fades (standing -> fade -> off).
+``faster``  walking: from the next step boundary ``1 + hardware.adjust.speed_step`` times faster.
+``slower``  walking: ... that much slower.
+``longer``  walking: from the next step boundary ``hardware.adjust.step_step`` (a share) longer.
+``shorter`` walking: ... that much shorter.
+``estop``   any state -> e-stop (the supervisor's safe state: damp, then off).
+=========== ==================================================================================
 
 Each command is written to the :class:`CommandBook` (``session.json``'s ``commands``): when
 it was taken (loop time and wall time), from which source, accepted or refused with the

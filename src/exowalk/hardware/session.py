@@ -37,21 +37,18 @@ Commands (:mod:`~exowalk.hardware.commands`; docs/hardware.md has the table). Ev
 from a key, a signal, a script, a button or the duration, goes through :meth:`Session.command`,
 which accepts or refuses it by the state it finds and writes it to the logbook (``book``):
 
-============ =================================== =============================================
-state        accepts                             does
-============ =================================== =============================================
-``ramp``     ``start`` (a waiting session)       walks when the ramp ends
-             ``stop``                            the ramp ends standing (a second: fade)
-``standing`` ``start``                           ramp to the plan's first pose, walk again
-             ``stop``                            fade -> off
-``gait``     ``faster`` ``slower`` ``longer``    the next step boundary on (:mod:`~exowalk.hardware.walk`)
-             ``shorter``
-             ``stop``                            the stopping step at the next step boundary
-``stopping`` ``stop`` (SIGINT, SIGTERM)             fade at once (a second request); from any other
-                                                 source refused: a double press does not drop the
-                                                 torque mid-step
-any          ``estop``                           the supervisor's e-stop (the loop's)
-============ =================================== =============================================
+============ ============================ ==========================================================
+state        accepts                      does
+============ ============================ ==========================================================
+``ramp``     ``start`` (waiting session)  walks when the ramp ends
+``ramp``     ``stop``                     the ramp ends standing
+``standing`` ``start``                    ramp to the plan's first pose, walk again
+``standing`` ``stop``                     fade -> off
+``gait``     ``faster`` ... ``shorter``   from the next step boundary (:mod:`~exowalk.hardware.walk`)
+``gait``     ``stop``                     the stopping step at the next step boundary
+``stopping`` ``stop`` (SIGINT, SIGTERM)   fade at once; from a key, button or script: refused
+any          ``estop``                    the supervisor's e-stop (the loop's)
+============ ============================ ==========================================================
 
 Anything else is refused with the reason (``start`` while walking, ``faster`` while standing,
 a change while another is under way, beyond ``[hardware.adjust]`` or the drives). A session
@@ -431,5 +428,3 @@ class Session:
         if self.phase in (RAMP, GAIT, STOPPING):
             self.phase = STANDING
         self.stop_report["standing_t"] = t
-        if "stop" in self._awaiting and self.stop_pending:
-            pass  # the stop's effect was its switch; standing is in stop_report
