@@ -52,7 +52,6 @@ default: this machine only); any other address is said in a warning (:attr:`Live
 from __future__ import annotations
 
 import json
-import mmap
 import os
 import signal
 import socket
@@ -80,14 +79,9 @@ APP = "https://app.foxglove.dev"
 
 def open_slot(path: str | os.PathLike, create: bool = False):
     """(header int64[HEADER], error bytes, row float64[MAX_COLUMNS], mmap) over the slot file."""
-    size = OFFSET + 8 * MAX_COLUMNS
-    fd = os.open(path, os.O_RDWR | (os.O_CREAT if create else 0), 0o600)
-    try:
-        if create:
-            os.ftruncate(fd, size)
-        mm = mmap.mmap(fd, size)
-    finally:
-        os.close(fd)
+    from exowalk.hardware.log_writer import map_file
+
+    mm = map_file(path, OFFSET + 8 * MAX_COLUMNS, create)
     hdr = np.frombuffer(mm, dtype=np.int64, count=HEADER)
     err = np.frombuffer(mm, dtype=np.uint8, count=ERR_BYTES, offset=8 * HEADER)
     row = np.frombuffer(mm, dtype=np.float64, count=MAX_COLUMNS, offset=OFFSET)

@@ -30,16 +30,20 @@ HEAD, TAIL, CLOSED, READY = 0, 1, 2, 3
 CHUNK = 2048
 
 
-def open_ring(path: str, capacity: int, ncols: int, create: bool = False):
-    """(header int64[4], rows float64[capacity, ncols], mmap) over the ring file."""
-    size = 8 * (HEADER + capacity * ncols)
+def map_file(path, size: int, create: bool = False) -> mmap.mmap:
+    """A shared mapping of ``size`` bytes of the file at ``path`` (made, owner-only, if ``create``)."""
     fd = os.open(path, os.O_RDWR | (os.O_CREAT if create else 0), 0o600)
     try:
         if create:
             os.ftruncate(fd, size)
-        mm = mmap.mmap(fd, size)
+        return mmap.mmap(fd, size)
     finally:
         os.close(fd)
+
+
+def open_ring(path: str, capacity: int, ncols: int, create: bool = False):
+    """(header int64[4], rows float64[capacity, ncols], mmap) over the ring file."""
+    mm = map_file(path, 8 * (HEADER + capacity * ncols), create)
     hdr = np.frombuffer(mm, dtype=np.int64, count=HEADER)
     rows = np.frombuffer(mm, dtype=np.float64, offset=8 * HEADER).reshape(capacity, ncols)
     return hdr, rows, mm
