@@ -122,7 +122,7 @@ def _his_model(key: str):
     from exowalk.config import config_from_dict
     from exowalk.model.description import describe
     from exowalk.model.multibody import walking_model
-    from exowalk.model.wearer_intent import description_part
+    from exowalk.model.wearer_body import description_part
 
     cfg = config_from_dict(json.loads(key))
     return walking_model(cfg, description_part(describe(cfg), "wearer"))
