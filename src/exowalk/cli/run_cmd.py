@@ -34,21 +34,30 @@ def run(
         typer.Option("--realtime/--no-realtime", help="Override hardware.realtime (affinity, SCHED_FIFO, mlockall)."),
     ] = None,
     estop_key: Annotated[
-        bool, typer.Option("--estop-key/--no-estop-key", help="On a terminal: space/e = e-stop, q = stop.")
+        bool, typer.Option("--estop-key/--no-estop-key", help="On a terminal, the keys command the session: "
+                           "s start, q stop, + / - faster / slower, ] / [ longer / shorter, space or e e-stop.")
     ] = True,
     clock: Annotated[
         str, typer.Option("--clock", help="wall (the real-time loop) or virtual (sim/mock backends only: the same "
                           "loop, session and supervisor on simulated time, as fast as the machine goes; a rehearsal "
                           "of a session, not a timing test)")
     ] = "wall",
+    live: Annotated[
+        bool, typer.Option("--live/--no-live", help="Serve the session live on Foxglove's WebSocket protocol "
+                           "(hardware.live: 127.0.0.1:8765, 50 Hz; read-only; the live extra); prints the URL.")
+    ] = False,
 ) -> None:
     """Run plan -> controller -> safety supervisor -> bus at the fixed period; log every cycle.
 
     Writes log.csv (one row per cycle), events.jsonl (safety trips) and timing.json
     (lateness percentiles, overruns, what real-time features were granted) into --out.
     A normal stop (Ctrl-C once, SIGTERM, q, the end of --duration) finishes the current step,
-    walks a stopping step into standing and holds it for hardware.hold_time (a second request:
-    at once) before the torque fades; a second SIGINT, SIGUSR1 or space is an e-stop. A start
+    walks a stopping step into standing and holds it for hardware.hold_time (a second Ctrl-C or
+    SIGTERM: at once) before the torque fades; a second SIGINT, SIGUSR1 or space is an e-stop.
+    Commands while walking (keys, [hardware.gamepad], [hardware.buttons] on the drives' inputs,
+    a script of [[hardware.commands]]): start, stop, faster, slower, longer, shorter, estop; each
+    is accepted or refused by the session's state, and session.json holds the logbook. A
+    scripted session starts standing and ends after its last command once standing. A start
     pose outside the joint limits is refused (exit 2). Exit status 0 after a normal stop, 3
     when the run ended in a safety trip.
     """
@@ -76,23 +85,58 @@ def run(
         raise ExowalkError("--duration", "is needed with --clock virtual")
     if realtime is not None:
         cfg.hardware.realtime = realtime
-    traj, source, stops = _reference(cfg)
+    if live:
+        from exowalk.hardware.live import require_extra
+
+        require_extra()  # before the plan: one line, at once
+    traj, source, stops, plan = _reference(cfg)
+    from exowalk.hardware.commands import ScriptedCommands
+    from exowalk.hardware.walk_setup import make_walk
+
+    walk = make_walk(cfg, traj, stops, plan)  # every step length a command may ask, planned now
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
+    view = None
     try:
-        folder = out_dir(out)  # the arguments, the plan, the controller and the bus are good: now the folder
-        vclock = None
-        if clock == "virtual":
-            from exowalk.hardware.realtime import VirtualClock
+        view = _live(cfg) if live else None  # an address taken: exit 2 before the folder
+        from exowalk.hardware.inputs import open_sources
 
-            vclock = VirtualClock()
-        loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=estop_key,
-                            stops=stops, clock=vclock)
+        sources = [ScriptedCommands(cfg.hardware.commands)] if cfg.hardware.commands else []
+        sources += open_sources(cfg, bus, keyboard=estop_key)  # keys, gamepad, crutch buttons
+        try:
+            folder = out_dir(out)  # the arguments, the plan, the controller and the bus are good: now the folder
+            vclock = None
+            if clock == "virtual":
+                from exowalk.hardware.realtime import VirtualClock
+
+                vclock = VirtualClock()
+            from exowalk.control.standing import for_bus
+
+            hold = for_bus(bus, cfg)  # standing held by the model's law, whatever controller walked
+            loop = RealtimeLoop(cfg.hardware, bus, ctrl, traj, folder, duration=duration, estop_key=False,
+                                stops=stops, clock=vclock, sources=sources, walk=walk, telemetry=view,
+                                standing=hold)
+        except BaseException:
+            for src in sources:  # the terminal back out of cbreak mode
+                src.close()
+            raise
+        for src in sources:
+            if getattr(src, "help", ""):
+                print(src.help, file=sys.stderr)
+        if any(getattr(s, "name", "") in ("keyboard", "gamepad", "buttons") for s in sources):
+            loop.echo = _echo  # a person commands: each command's verdict, as it is taken
         res = loop.run()
     finally:
         bus.close()
+        if view is not None:
+            view.close()
+            if view.error:
+                print(f"exowalk: note: the live view stopped during the run: {view.error}", file=sys.stderr)
     tm = res.timing
     tm["reference"] = source
+    tm["warm_up"] = getattr(loop, "warm_up", {})
+    if hold is not None:
+        tm["standing"] = hold.report()
     (folder / "timing.json").write_text(json.dumps(tm, indent=2, default=float) + "\n")
     lat = tm["lateness_us"]
     print(
@@ -105,6 +149,7 @@ def run(
     )
     for w in tm.get("warnings", []):
         print(f"exowalk: warning: {w}", file=sys.stderr)
+    _print_logbook(loop.session_report())
     for k, v in tm["realtime"].items():
         if v.startswith(("not permitted", "not taken")):
             print(f"exowalk: note: {k} {v}", file=sys.stderr)
@@ -125,10 +170,49 @@ def run(
         raise typer.Exit(3)
 
 
+def _live(cfg):
+    """The live view's publisher, started and listening; its URL said (exowalk.hardware.live)."""
+    from exowalk.hardware.live import LiveView
+    from exowalk.hardware.loop import LOG_NAMES
+
+    view = LiveView(cfg.hardware.live, limits=cfg.hardware.safety.torque_limit, names=LOG_NAMES,
+                    cpu=cfg.hardware.cpu).open()
+    print(f"exowalk: live view at {view.url} (Foxglove: open connection, Foxglove WebSocket); in the web app: "
+          f"{view.app_url}", file=sys.stderr)
+    if view.warning:
+        print(f"exowalk: warning: {view.warning}", file=sys.stderr)
+    return view
+
+
 def _reference(cfg):
-    """The planned gait, its source and its stopping steps (planned ahead, before the loop)."""
+    """The planned gait, its source, its stopping steps (planned ahead, before the loop) and the plan."""
     from exowalk.planning import plan_gait
     from exowalk.planning.stopping import StopTable
 
     plan = plan_gait(cfg)
-    return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory)
+    return plan.trajectory, "plan_gait", StopTable(plan, cfg, plan.trajectory), plan
+
+
+def _echo(e) -> None:
+    """One line per command taken, from the loop's slack (a person at the keys sees the verdict)."""
+    verdict = "accepted" if e.accepted else "refused"
+    print(f"{e.t:8.3f} s  {e.command} ({e.source}): {verdict}{': ' + e.reason if e.reason else ''}", file=sys.stderr,
+          flush=True)
+
+
+def _print_logbook(rep: dict) -> None:
+    """The session's commands, one line each (session.json has them all)."""
+    book = rep["commands"]
+    entries = book["entries"]
+    if not entries:
+        return
+    print(f"commands: {book['accepted']} accepted, {book['refused']} refused (session.json)", file=sys.stderr)
+    shown = entries if len(entries) <= 40 else entries[:20] + entries[-20:]
+    for i, e in enumerate(shown):
+        if len(entries) > 40 and i == 20:
+            print(f"  ... {len(entries) - 40} more", file=sys.stderr)
+        took = f", took effect at {e['effect_t']:.3f} s ({e['effect']})" if e.get("effect_t") is not None else ""
+        verdict = "accepted" if e["accepted"] else "refused"
+        why = f": {e['reason']}" if e["reason"] else ""
+        print(f"  {e['t']:8.3f} s  {e['command']:<8} from {e['source']:<8} in {e['state']:<9} {verdict}{why}{took}",
+              file=sys.stderr)

@@ -9,16 +9,16 @@ each name to the session (:mod:`~exowalk.hardware.session`), which accepts or re
 
 The vocabulary (:data:`COMMANDS`), the same for every source:
 
-========== ===================================================================================
-``start``  standing -> walking: the walk begins (its weight shift first).
-``stop``   walking -> stopping -> standing: the current step ends, the stopping step follows.
-           In standing, a stop ends the session: the torque fades (standing -> fade -> off).
-``faster`` walking: the next step is walked ``1 + hardware.adjust.speed_step`` times faster.
-``slower`` walking: ... that much slower.
-``longer`` walking: the next step is ``hardware.adjust.step_step`` (a share) longer.
-``shorter``walking: ... that much shorter.
-``estop``  any state -> e-stop (the supervisor's safe state: damp, then off).
-========== ===================================================================================
+=========== ==================================================================================
+``start``   standing -> walking: the walk begins (its weight shift first).
+``stop``    walking -> stopping -> standing: the current step ends, the stopping step follows.
+            In standing, a stop ends the session: the torque fades (standing -> fade -> off).
+``faster``  walking: from the next step boundary ``1 + hardware.adjust.speed_step`` times faster.
+``slower``  walking: ... that much slower.
+``longer``  walking: from the next step boundary ``hardware.adjust.step_step`` (a share) longer.
+``shorter`` walking: ... that much shorter.
+``estop``   any state -> e-stop (the supervisor's safe state: damp, then off).
+=========== ==================================================================================
 
 Each command is written to the :class:`CommandBook` (``session.json``'s ``commands``): when
 it was taken (loop time and wall time), from which source, accepted or refused with the
@@ -52,7 +52,9 @@ def check_command(name: str, where: str = "command") -> str:
 @runtime_checkable
 class CommandSource(Protocol):
     """Where commands come from. ``poll`` must not block and must not raise: a source that
-    fails (a gamepad unplugged) returns :data:`NONE` from then on and says why in ``status``."""
+    fails (a gamepad unplugged) returns :data:`NONE` from then on and says why in ``status``.
+    A source with ``every_cycle = True`` is polled every cycle (it must cost a few hundred
+    nanoseconds), the others every :data:`POLL_CYCLES`."""
 
     name: str
 
@@ -69,6 +71,7 @@ class ScriptedCommands:
     (entries at the same time keep their order). ``done`` once the last one was handed out."""
 
     name = "script"
+    every_cycle = True  # cheap (an index compare): polled each cycle, so a command lands on its own tick
 
     def __init__(self, script):
         items = [(float(c.at_s), check_command(c.command, "hardware.commands")) for c in script]

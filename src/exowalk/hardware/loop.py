@@ -8,7 +8,8 @@ runs the same loop faster than real time for tests). Each cycle is the same name
 2. ``_read``      ``bus.read``; the start *lateness* (start - deadline) is recorded;
 3. ``_reference`` the session's reference and phase (:mod:`~exowalk.hardware.session`:
    ramp, gait, stopping, standing, fade, done);
-4. ``_command``   the controller (or, after an overrun under ``hold``, the last command), times
+4. ``_command``   the controller (or, after an overrun under ``hold``, the last command), blended
+   into the hold law while the session holds standing (:mod:`~exowalk.control.standing`), times
    the session's torque scale, through the supervisor to ``bus.write``; the *compute* time is
    start to the end of ``bus.write``;
 5. ``_log_row``   one row of the log, filled by column name (:data:`LOG_COLUMNS`);
@@ -42,9 +43,9 @@ formatting runs in a process of its own, :mod:`~exowalk.hardware.log`).
 
 from __future__ import annotations
 
+import gc
 import json
 import math
-import os
 import signal
 import sys
 import time
@@ -56,6 +57,7 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware.bus import JointBus, JointState
+from exowalk.hardware.commands import COMMANDS, POLL_CYCLES
 from exowalk.hardware.log import CycleLog
 from exowalk.hardware.realtime import Histogram, MonotonicClock, Quiet, Realtime, VirtualClock, os_report  # noqa: F401
 from exowalk.hardware.session import DONE, FADE, GAIT, PHASES, RAMP, STANDING, STOPPING, Session, smoothstep  # noqa: F401
@@ -67,14 +69,15 @@ from exowalk.reference import JointTrajectory, Reference
 SAFETY_NAMES = [s.name.lower() for s in SafetyState]
 TRIP_NAMES = [t.name.lower() for t in Trip]
 SCALARS = ["cycle", "wall_time", "t", "t_gait", "lateness_us", "compute_us", "overrun", "phase", "safety",
-           "trip", "trip_joint", "trip_value", "trip_limit", "fired", "sat_mask", "soft_mask"]
+           "trip", "trip_joint", "trip_value", "trip_limit", "fired", "sat_mask", "soft_mask", "command"]
 GROUPS = ["q", "dq", "qd", "dqd", "tau_cmd", "tau"]
 LOG_COLUMNS = SCALARS + [c for g in GROUPS for c in columns(g)]
 LOG_FORMATS = {"cycle": "%d", "wall_time": "%.6f", "t": "%.6f", "t_gait": "%.6f", "lateness_us": "%.2f",
                "compute_us": "%.2f", "overrun": "%d", "fired": "%d", "sat_mask": "%d",
                "soft_mask": "%d"}
-LOG_NAMES = {"phase": PHASES, "safety": SAFETY_NAMES, "trip": TRIP_NAMES, "trip_joint": list(JOINTS)}
-KEY_POLL = 50  # cycles between two keyboard polls
+LOG_NAMES = {"phase": PHASES, "safety": SAFETY_NAMES, "trip": TRIP_NAMES, "trip_joint": list(JOINTS),
+             "command": ["none", *COMMANDS]}
+KEY_POLL = POLL_CYCLES  # cycles between two polls of the keyboard and the command sources
 
 
 class Columns:
@@ -106,12 +109,14 @@ class RealtimeLoop:
     along the DCM); without it a stop uses the joint-space stop; ``"fade"``: a normal stop fades
     the torque at once (a harness whose reference is no gait: the fault drills' tests). ``clock``: the loop's clock
     (default ``CLOCK_MONOTONIC``). ``hook(loop, k)`` is called each cycle before the bus read
-    (tests inject faults and requests)."""
+    (tests inject faults and requests). ``standing``: the hold law of standing
+    (:class:`~exowalk.control.standing.StandingHold`); ``"auto"`` (default): the bus's own
+    (:func:`~exowalk.control.standing.for_bus`), ``None``: none."""
 
     def __init__(self, cfg: HardwareConfig, bus: JointBus, controller, trajectory: JointTrajectory,
                  out_dir: str | Path, duration: float | None = None, supervisor: Supervisor | None = None,
                  install_signals: bool = True, estop_key: bool = False, hook=None, stops=None, clock=None,
-                 telemetry=None):
+                 telemetry=None, sources=None, wait: bool | None = None, walk=None, standing="auto"):
         self.cfg = cfg
         self.bus = bus
         self.controller = controller
@@ -123,13 +128,20 @@ class RealtimeLoop:
         self.estop_key = estop_key
         self.hook = hook
         self.telemetry = telemetry  # the live view (exowalk.hardware.live): offered each logged row, never waits
+        self.standing = standing  # the hold law (exowalk.control.standing); "auto": built in the warm-up
         self.clock = clock or MonotonicClock()
         self.judge = getattr(bus, "judge", None)
-        self.session = Session(cfg, trajectory, stops)
+        self.sources = list(sources or [])  # CommandSource's (exowalk.hardware.commands), polled in the slack
+        scripted = [s for s in self.sources if getattr(s, "name", "") == "script"]
+        self.script = scripted[0] if scripted else None
+        # a scripted session starts standing and waits for its start; a timed one walks after the ramp
+        self.session = Session(cfg, trajectory, stops, wait=self.script is not None if wait is None else wait,
+                               walk=walk)
+        self.echo = None  # a callable given each new logbook entry (the CLI shows commands on a terminal)
         self.controller_error = ""
         self.stop_reason = ""
         self._sigint_count = 0
-        self._pending: list[str] = []  # stop requests from signal handlers, taken by the loop
+        self._pending: list[tuple[str, str]] = []  # (command, source) from signal handlers, taken by the loop
         pauses = bool(getattr(bus, "pauses_with_loop", False))
         if cfg.timing_clock == "plant" and not pauses:
             raise ExowalkError("hardware.timing_clock", f"'plant' needs a backend whose plant pauses with the "
@@ -144,7 +156,11 @@ class RealtimeLoop:
     # -- requests -------------------------------------------------------------------------------
     def request_stop(self, reason: str = "stop requested") -> None:
         """A normal stop (the loop takes it at its next cycle): stop into standing; a second fades."""
-        self._pending.append(reason)
+        self._pending.append(("stop", reason))
+
+    def command(self, name: str, source: str = "api") -> None:
+        """Any command of the vocabulary (the loop takes it at its next cycle)."""
+        self._pending.append((name, source))
 
     def _on_signal(self, signum, frame) -> None:
         if signum == signal.SIGUSR1:
@@ -155,13 +171,25 @@ class RealtimeLoop:
             if self._sigint_count > 1:
                 self.sup.request_estop()
                 return
-        self.request_stop(signal.Signals(signum).name)
+        self.request_stop(signal.Signals(signum).name)  # a signal is a "stop" from the source SIGINT/SIGTERM
 
     def _take_requests(self, t: float) -> None:
         while self._pending:
-            reason = self._pending.pop(0)
-            if self.session.request_stop(t, reason) and not self.stop_reason:
-                self.stop_reason = reason
+            name, source = self._pending.pop(0)
+            self._take(name, source, t)
+
+    def _take(self, name: str, source: str, t: float) -> None:
+        ses = self.session
+        first = name == "stop" and ses.requests == 0
+        e = ses.command(name, source, t)
+        if name == "estop" and e is not None and e.accepted:
+            self.sup.request_estop()
+        elif name == "estop":
+            self.sup.request_estop()  # past the logbook's limit an e-stop still acts
+        if first and ses.requests == 1 and not self.stop_reason:
+            self.stop_reason = source
+        if e is not None and self.echo is not None:
+            self.echo(e)
 
     # -- set-up and tear-down ------------------------------------------------------------------
     def _setup(self) -> None:
@@ -195,7 +223,11 @@ class RealtimeLoop:
         if self.install_signals and _main_thread():
             for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1):
                 self._old_handlers[s] = signal.signal(s, self._on_signal)
-        self._keys = _Keys() if self.estop_key and sys.stdin.isatty() else None
+        if self.estop_key and sys.stdin.isatty() and not any(getattr(s, "name", "") == "keyboard"
+                                                               for s in self.sources):
+            from exowalk.hardware.inputs import KeyboardCommands  # the terminal's keys (cbreak, no blocking)
+
+            self.sources.append(KeyboardCommands())
         self.quiet = Quiet()
         self.quiet.__enter__()
         # a virtual clock is no timing run: at FIFO it would hold a CPU (it never sleeps)
@@ -218,29 +250,84 @@ class RealtimeLoop:
         try:
             self.bus.disable()
         finally:
-            if self._keys is not None:
-                self._keys.restore()
+            for src in self.sources:
+                try:
+                    src.close()
+                except Exception:  # a source that fails to close must not hide the run's end
+                    pass
             for s, h in self._old_handlers.items():
                 signal.signal(s, h)
             self.log.close()
 
     def _warm_up(self) -> None:
-        """Outside the clock: check the start pose, a first controller call (it may compile or
-        allocate; then forgotten), enable the drives."""
+        """Outside the clock, before the first deadline: check the start pose; compile and warm
+        (then forget) everything the loop will call -- the controller on each kind of reference
+        it will meet (the ramp, the gait's initial step and its repeated cycle, standing), the
+        hold law of standing (:mod:`~exowalk.control.standing`; ``standing="auto"``: the bus's,
+        :func:`~exowalk.control.standing.for_bus`), the log ring's pages (touched now: no page
+        fault in the first cycles); the plant warmed itself in ``bus.open``. Then a full garbage
+        collection of what the compilation and the set-up left, and ``gc.freeze()`` (every later
+        collection leaves the survivors alone), and the drives are enabled. Nothing of it is in
+        the loop's figures: the first deadline is two periods after it. ``warm_up`` (timing:
+        ``warm_up``) says what it did and how long it took."""
+        t0 = time.perf_counter()
         bus, ctrl = self.bus, self.controller
         bus.read(self.meas)
         self.session.check_start(self.meas.q)  # a pose outside the limits: no drive is enabled
+        paths = []
         if np.isfinite(self.meas.q).all() and np.isfinite(self.meas.dq).all():
-            try:
-                ctrl.step(0.0, self.meas.q, self.meas.dq, self.session.gait0)
-            except Exception:
-                pass  # the loop's own call will meet it again and trip COMMAND_NAN
+            paths = self._warm_controller()
         ctrl.reset()
+        if isinstance(self.standing, str):
+            from exowalk.control.standing import for_bus
+
+            self.standing = for_bus(bus) if self.standing == "auto" else None
+        if self.standing is not None:
+            self.standing.warm(self.session.q_hold)
+            paths.append("hold")
+        self._gait_weight_to = getattr(bus, "set_gait_weight", None)  # the sim plant's D(t) follows the gait
+        if self._gait_weight_to is not None:
+            self._gait_weight_to(self.session.gait_weight())
+        self.log.buf.fill(0.0)
+        t1 = time.perf_counter()
+        quiet = self.quiet  # the collection is the warm-up's, not one of the loop's (Quiet's counts)
+        n, longest = quiet.collections, quiet.longest_us
+        gc.collect()
+        gc.freeze()
+        quiet.collections, quiet.longest_us = n, longest
+        t2 = time.perf_counter()
+        self.warm_up = {"paths": paths, "s": round(t2 - t0, 4), "gc_ms": round((t2 - t1) * 1e3, 2)}
         bus.enable()
         self.sup.armed = True
         if self.stalls is not None:
             self.stalls.start()
         self.deadline = self.clock.now_ns() + 2 * self.P
+
+    def _warm_controller(self) -> list[str]:
+        """One controller call on each kind of reference the loop gives it (any compilation or
+        first-call cost is paid here); a controller that raises is left to the loop's own call
+        (it trips COMMAND_NAN there)."""
+        ctrl, traj, meas = self.controller, self.traj, self.meas
+        ref, done = Reference(), []
+        ref.q[:] = meas.q  # the ramp: no gait phase
+        ref.phase = -1.0
+        kinds = [("ramp", 0.0, None), ("gait", 0.0, 0.0), ("cycle", None, traj.periodic_start + 0.25 * traj.period),
+                 ("standing", traj.periodic_start + traj.period, None)]
+        for name, t, tg in kinds:
+            if tg is not None:
+                traj.sample_into(tg, ref)
+                t = tg
+            elif name == "standing":
+                ref.q[:] = self.session.q_hold
+                ref.dq[:] = 0.0
+                ref.ddq[:] = 0.0
+                ref.phase = -1.0
+            try:
+                ctrl.step(t, meas.q, meas.dq, ref)
+            except Exception:
+                break  # the loop's own call will meet it again and trip COMMAND_NAN
+            done.append(name)
+        return done
 
     # -- one cycle, step by step --------------------------------------------------------------------
     def _wait(self) -> None:
@@ -294,7 +381,12 @@ class RealtimeLoop:
                     self.log.event({"cycle": self.k, "t": self.t, "reason": "controller_exception",
                                     "detail": self.controller_error, "wall_time": self.start_wall})
             self.last_cmd[:] = tau_cmd
-        f = self.session.torque_scale(self.t)
+        ses = self.session
+        if self.standing is not None:  # standing is held by the law (control.standing), blended in and out
+            self.standing.step(ses.motion == STANDING, ses.q_hold, self.meas.q, self.meas.dq, tau_cmd)
+        if self._gait_weight_to is not None:  # the sim plant's periodic D(t) fades with the gait, at its phase
+            self._gait_weight_to(ses.gait_weight(), ses.t_gait)
+        f = ses.torque_scale(self.t)
         if f != 1.0:
             tau_cmd *= f
         sup = self.sup
@@ -333,6 +425,7 @@ class RealtimeLoop:
             row[c.fired] = sup.fired
             row[c.sat_mask] = sup.sat_mask
             row[c.soft_mask] = sup.soft_mask
+            row[c.command] = self.session.last_command
             row[c.q] = self.meas.q
             row[c.dq] = self.meas.dq
             row[c.qd] = self.ref.q
@@ -347,6 +440,7 @@ class RealtimeLoop:
             for ev in events[self.n_events:]:
                 self.log.event(ev.__dict__ | {"wall_time": self.start_wall})
             self.n_events = len(events)
+        self.session.last_command = 0
         self.lat_h.add(self.lateness)
         self.cmp_h.add(self.compute)
 
@@ -385,12 +479,11 @@ class RealtimeLoop:
                 if sup.state == SafetyState.OFF and not self.stop_reason:
                     self.stop_reason = f"safety trip: {sup.trip.name.lower()}"
                 return True
-        if self._keys is not None and self.k % KEY_POLL == 0:
-            key = self._keys.poll()
-            if key == "estop":
-                sup.request_estop()
-            elif key == "stop":
-                self.request_stop("key q")
+        if self.k % KEY_POLL == 0:
+            self._poll_sources()
+        elif self.script is not None:
+            for name in self.script.poll(self.t):
+                self._take(name, "script", self.t)
         if self.session.needs_plan:  # a stop was requested: its stopping step, in the slack
             self.session.prepare()
         if self.deadline - self.clock.now_ns() > self.spin + 200_000:
@@ -398,6 +491,23 @@ class RealtimeLoop:
         if self.stalls is not None:
             self.stalls.tick(self.k)
         return False
+
+    def _poll_sources(self) -> None:
+        """Keys and command sources, in the slack: each name arrived goes to the session now."""
+        for src in self.sources:
+            for name in src.poll(self.t):
+                self._take(name, src.name, self.t)
+        if self.script is not None and self.script.done and not self.session.script_done:
+            self.session.script_done = True
+
+    def session_report(self) -> dict:
+        """session.json: the logbook of the commands and what the session did."""
+        ses = self.session
+        w = ses.walk
+        return {"commands": ses.book.summary(), "sources": [getattr(s, "name", "?") for s in self.sources],
+                "started": "standing" if ses.wait else "walking", "walks": ses.walks,
+                "final_phase": PHASES[ses.phase], "final_speed": w.speed, "final_step": w.step_share,
+                "stop": ses.stop_report}
 
     def _timing(self) -> dict:
         sup, ses = self.sup, self.session
@@ -433,6 +543,7 @@ class RealtimeLoop:
             "controller_error": self.controller_error,
             "warnings": self.warnings,
             "start_ramp_s": ses.ramp_time,
+            "commands": {"accepted": ses.book.counts["accepted"], "refused": ses.book.counts["refused"]},
         }
         if getattr(ses.stops, "rejected", None):
             timing["stop_plans_rejected"] = ses.stops.rejected
@@ -456,6 +567,7 @@ class RealtimeLoop:
             self._teardown()
         timing = self._timing()
         (self.out / "timing.json").write_text(json.dumps(timing, indent=2, default=float) + "\n")
+        (self.out / "session.json").write_text(json.dumps(self.session_report(), indent=2, default=float) + "\n")
         sup = self.sup
         return LoopResult(timing, self.k, self.stop_reason, sup.state.name.lower(), sup.trip.name.lower(),
                           list(sup.events))
@@ -465,36 +577,3 @@ def _main_thread() -> bool:
     import threading
 
     return threading.current_thread() is threading.main_thread()
-
-
-class _Keys:
-    """The terminal in cbreak mode, read without blocking: space/``e`` e-stop, ``q`` stop."""
-
-    def __init__(self):
-        import termios
-        import tty
-
-        self.fd = sys.stdin.fileno()
-        self._old = termios.tcgetattr(self.fd)
-        self._blocking = os.get_blocking(self.fd)
-        tty.setcbreak(self.fd)
-        os.set_blocking(self.fd, False)
-
-    def poll(self) -> str:
-        try:
-            data = os.read(self.fd, 64)
-        except (BlockingIOError, InterruptedError):
-            return ""
-        except OSError:
-            return ""
-        if any(ch in data for ch in (b" ", b"e", b"E")):
-            return "estop"
-        if b"q" in data or b"Q" in data:
-            return "stop"
-        return ""
-
-    def restore(self) -> None:
-        import termios
-
-        os.set_blocking(self.fd, self._blocking)
-        termios.tcsetattr(self.fd, termios.TCSADRAIN, self._old)

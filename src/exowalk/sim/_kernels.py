@@ -44,6 +44,15 @@ def push(tau, dist, k, qfrc, dof):
 
 
 @njit(cache=True)
+def push_weighted(tau, periodic, nonperiodic, w, kp, k, qfrc, dof):
+    """qfrc[dof[i]] = tau[i] - (w periodic[kp, i] + nonperiodic[k, i]): ``push`` with the gait's
+    periodic disturbance D weighted by ``w`` and read at row ``kp`` (the ``sim`` backend's
+    session: 0 standing, ``kp`` the row of its plan time: D follows the gait)."""
+    for i in range(tau.shape[0]):
+        qfrc[dof[i]] = tau[i] - (w * periodic[kp, i] + nonperiodic[k, i])
+
+
+@njit(cache=True)
 def push_wearer(k, q, dq, qfrc, dof, TH, DEM, q_int, dq_int, tau_walk, par, buf, d, tau_h, demand):
     """The wearer's torque of tick k (:func:`exowalk.model.wearer.wearer_tick` from the state he
     senses, ``q``, ``dq``) added beside the drive's (after ``push``), ``qfrc[dof[i]] += tau_h[i]``,
