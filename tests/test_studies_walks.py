@@ -96,6 +96,13 @@ def test_reproduce_declares_each_walk_once_and_the_fake_runner_runs_each_once(mo
     assert {"plan", "the comparison", "the model design", "the floor", "the units experiment"} <= names
 
 
+WHEN = ("start_unix_s",)  # when a walk ran (the clock's, not the walk's)
+
+
+def _numbers(m: dict) -> dict:
+    return {k: v for k, v in m.items() if k not in WHEN}
+
+
 def test_the_pool_gives_the_numbers_of_a_serial_run(tmp_path):
     """Two tiny walks, once here and once on two worker processes: the same metrics (every
     float equal) and byte-identical logs."""
@@ -108,7 +115,8 @@ def test_the_pool_gives_the_numbers_of_a_serial_run(tmp_path):
     for rs, rp in zip(serial, pooled):
         ma, mb = W.result_of(a, rs.walk), W.result_of(b, rp.walk)
         assert ma["status"] == mb["status"] == "ok", (ma.get("error"), mb.get("error"))
-        assert json.dumps(ma["metrics"], sort_keys=True) == json.dumps(mb["metrics"], sort_keys=True)
+        assert json.dumps(_numbers(ma["metrics"]), sort_keys=True) == json.dumps(_numbers(mb["metrics"]),
+                                                                                 sort_keys=True)
         name = rs.walk.controller
         assert filecmp.cmp(tmp_path / "s" / name / "log.csv", tmp_path / "p" / name / "log.csv", shallow=False)
 

@@ -1,4 +1,4 @@
-"""The report's "ARC designed for this plant", drawn from the files of ``cli.model_study``.
+"""The report's "ARC designed for this plant", drawn from the files of ``studies.model_study``.
 
 Figures: Fig. 16-style bars (RMSE over the run and over its last gait cycle) of pd,
 pd-matched, pd-ff, arc-paper and arc (the model design); the per-cycle RMSE of the long walk;
