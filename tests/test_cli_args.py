@@ -36,6 +36,8 @@ CASES = [
     (["reproduce", "--seeds", "1,-2", *D], "--seeds", SEED_RANGE + " (got -2)"),
     (["reproduce", "--duration", "0"], "--duration", "positive"),
     (["reproduce", "--long-walk", "-5", *D], "--long-walk", "(0, 3600]"),
+    (["reproduce", "--workers", "-1", *D], "--workers", ">= 0"),
+    (["reproduce", "--floor-seeds", "0,x", *D], "--floor-seeds", "whole numbers"),
 ]
 
 

@@ -10,6 +10,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from exowalk.config import config_from_dict
 from exowalk.studies import walks as W
@@ -31,6 +33,20 @@ def test_the_key_resolves_the_seed_and_the_duration():
     assert walk_key(a) != walk_key(Walk.of(CFG, "pd", duration=1.0))
     assert walk_key(a) != walk_key(Walk.of(CFG, "pd-matched"))
     assert walk_key(a) == walk_key(Walk.of(CFG, "pd", label="another label"))  # the label is no part of it
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), other=st.integers(0, 2**32 - 1), duration=st.floats(0.01, 600.0),
+       name=st.sampled_from(W.DESIGN_FREE + ("arc", "arc-rlc")))
+def test_keys_are_equal_exactly_when_the_walks_are(seed, other, duration, name):
+    """Over random seeds, durations and names: a walk's key is its own, whatever the label; an
+    explicit default equals None; another seed or duration is another walk."""
+    a = Walk.of(CFG, name, seed, duration)
+    assert walk_key(a) == walk_key(Walk.of(CFG, name, seed, duration, label="x"))
+    assert (walk_key(a) == walk_key(Walk.of(CFG, name, other, duration))) == (seed == other)
+    assert walk_key(a) != walk_key(Walk.of(CFG, name, seed, duration + 1.0))
+    if seed == CFG.plant.seed:
+        assert walk_key(a) == walk_key(Walk.of(CFG, name, None, duration))
 
 
 def test_rule_1_the_design_is_read_only_by_the_arc_variants():

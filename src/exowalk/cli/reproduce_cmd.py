@@ -67,8 +67,12 @@ def reproduce(
                        units_experiment=units_experiment, ground=ground, ground_sweep=ground_sweep,
                        model_study=model_study, speed_change=speed_change, workers=workers)
     folder = out_dir(out)
-    with _bar() as progress:
-        res = rep.reproduce(cfg, folder, opts, progress=progress)
+    try:
+        with _bar() as progress:
+            res = rep.reproduce(cfg, folder, opts, progress=progress)
+    except KeyboardInterrupt:  # Ctrl-C: the pool is shut down; what the parts wrote stays
+        typer.echo(f"interrupted: the files written so far are in {folder}; no report.html", err=True)
+        raise typer.Exit(130) from None
     for line in res.lines:
         typer.echo(line)
     typer.echo(f"{res.walks} walks on {opts.workers if opts.workers is not None else rep.cores()} processes; "
