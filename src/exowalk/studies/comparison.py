@@ -133,9 +133,10 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
     ----------
     cfg : ExowalkConfig
         One configuration for every run.
-    folder : Path
+    folder : str or Path
         Gets ``comparison.csv`` (``joint, controller, mae_deg, rmse_deg``),
-        ``comparison_cycles.csv`` (RMSE per gait cycle), their PNGs and each run's folder.
+        ``comparison_cycles.csv`` (RMSE per gait cycle), their PNGs and each run's folder
+        (created if missing).
     controllers : sequence of str
         Names for :func:`make_controller` (default: pd, the fair baselines and every ARC variant).
     duration : float, optional
@@ -163,6 +164,7 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
 
     check_comparison(cfg, controllers, seed, logs)
     folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     requests = comparison_requests(cfg, folder, controllers, duration, seed, figures, logs)
     done = run_walks(requests, workers,
                      on_done=lambda p, r: r["status"] == "ok" and echo(summary_line(p.walk.controller, r["metrics"],
