@@ -199,6 +199,7 @@ def test_nan_is_fine_in_the_columns_that_hold_it_by_design(sim, tmp_path):
 def parquet_folder(tmp_path, sim, cols=None, data: bytes | None = None):
     d = tmp_path / "pq"
     d.mkdir()
+    (d / "metrics.json").write_bytes((sim[0] / "metrics.json").read_bytes())  # its start: the stamps
     if data is not None:
         (d / "log.parquet").write_bytes(data)
     else:
