@@ -59,7 +59,9 @@ def run_session(script: list[dict], seconds: float, backend: str = "sim", contro
     from exowalk.planning import plan_gait
     from exowalk.planning.stopping import StopTable
 
-    data = {"hardware": {"commands": script, "realtime": False}}
+    virtual = backend in ("sim", "mock")
+    # on the virtual clock no real-time features (it never sleeps); on wall time what exowalk run takes
+    data = {"hardware": {"commands": script, "realtime": not virtual}}
     for k, v in (config or {}).items():
         data.setdefault(k, {}).update(v)
     cfg = ExowalkConfig.model_validate(data)
@@ -69,7 +71,7 @@ def run_session(script: list[dict], seconds: float, backend: str = "sim", contro
     walk = make_walk(cfg, traj, stops, plan)
     ctrl = make_controller(controller, cfg, traj)
     bus = open_backend(backend, cfg, q0=standing_pose())
-    clock = VirtualClock() if backend in ("sim", "mock") else None
+    clock = VirtualClock() if virtual else None
     tmp = None
     if out is None:
         tmp = tempfile.TemporaryDirectory()
