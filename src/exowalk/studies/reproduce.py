@@ -359,6 +359,98 @@ def write_plan_files(cfg, folder: Path):
     return plan
 
 
+class _Run:
+    """The bookkeeping of one run: which walks and tasks each part waits for, the results, the
+    progress (guessed seconds done of the total), each part's work seconds."""
+
+    def __init__(self, the_parts: list[Part], progress, t0: float):
+        from exowalk.studies.walks import cost, plan_walks, walk_key
+
+        self.parts, self.progress, self.t0 = the_parts, progress, t0
+        self.planned = plan_walks(r for part in the_parts for r in part.requests)
+        self.owner: dict[str, Part] = {}  # walk key -> the first part that asked for it
+        self.waiting = {id(part): set() for part in the_parts}
+        for part in the_parts:
+            for r in part.requests:
+                k = walk_key(r.walk)
+                self.owner.setdefault(k, part)
+                self.waiting[id(part)].add(k)
+            self.waiting[id(part)].update(("task", t.label) for t in part.first)  # files no walk makes
+        self.total = sum(cost(p.walk) for p in self.planned.values()) + sum(
+            part.tasks_cost + sum(t.cost for t in part.first) for part in the_parts)
+        self.done = 0.0
+        self.results: dict[str, dict] = {}
+        self.task_s: dict[str, tuple] = {}
+        self.sched = None
+
+    def show(self) -> None:
+        if self.progress is not None and self.sched is not None:
+            self.progress(self.done, self.total, "; ".join(j.label for j in self.sched.pending()))
+
+    def start(self, pool) -> None:
+        """Every walk and every part's first tasks on the scheduler; the workers start."""
+        from exowalk.studies.walks import Job, Scheduler, affinity, cost, run_planned
+
+        self.sched = Scheduler(pool, on_start=self.show)
+        for p in self.planned.values():
+            self.sched.add(Job(run_planned, (p,), p, cost(p.walk), affinity(p.walk), label=p.walk.label))
+        for part in self.parts:
+            for task in part.first:
+                self.sched.add(Job(task.fn, task.args, (part, task), task.cost, first=True, label=task.label))
+        self.sched.start()
+
+    def _arrived(self, part: Part, key) -> None:
+        w = self.waiting[id(part)]
+        if key in w:
+            w.discard(key)
+            if not w:
+                self.finish(part)
+
+    def finish(self, part: Part) -> None:
+        """A part whose walks are in: its files here, its figures onto the pool."""
+        from exowalk.studies.walks import Job
+
+        try:
+            tasks = part.finish(self.results)
+        except Exception as err:  # noqa: BLE001 - an optional part's failure is a line of the report
+            if not part.optional:
+                raise
+            part.error, tasks = f"{type(err).__name__}: {err}", []
+        for task in tasks:
+            self.sched.add(Job(task.fn, task.args, (part, task), task.cost, first=True, label=task.label))
+
+    def run(self) -> None:
+        """Until every walk and task is in (the plan files are written)."""
+        from exowalk.studies.walks import cost
+
+        for part in self.parts:
+            if not self.waiting[id(part)]:
+                self.finish(part)
+        for job, status, out, wall, cpu in self.sched.run():
+            if isinstance(job.tag, tuple):  # a part's task
+                part, task = job.tag
+                if status != "ok" and not part.optional:
+                    raise RuntimeError(f"{task.label}: {out}")
+                if status != "ok":
+                    part.error = out
+                else:
+                    part.rendered[task.label] = out
+                part.busy_s += wall
+                part.done_at = time.perf_counter() - self.t0
+                self.task_s[task.label] = (wall, cpu)
+                self.done += task.cost
+                self._arrived(part, ("task", task.label))
+                continue
+            p = job.tag
+            res = out if status == "ok" else {"status": "error", "error": out, "metrics": None, "outputs": {},
+                                              "key": p.key, "wall_s": wall}
+            self.results[p.key] = res
+            self.owner[p.key].busy_s += res.get("wall_s", 0.0)
+            self.done += cost(p.walk)
+            for part in self.parts:
+                self._arrived(part, p.key)
+
+
 def reproduce(cfg, folder: Path, opts: Options | None = None,
               progress: Callable[[float, float, str], None] | None = None) -> Reproduced:
     """Run every part and write ``folder/report.html``.
@@ -379,108 +471,36 @@ def reproduce(cfg, folder: Path, opts: Options | None = None,
     Reproduced
         The report's path, the time of each part, the summary lines.
     """
-    from exowalk.studies.walks import Job, Pool, Scheduler, affinity, cost, plan_walks, run_planned, walk_key
+    from exowalk.studies.walks import Pool
 
     opts = opts or Options()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     the_parts = parts(cfg, folder, opts)
-    planned = plan_walks(r for part in the_parts for r in part.requests)
-    first_part = {}  # walk key -> the first part that asked for it
-    waiting = {id(part): set() for part in the_parts}
-    for part in the_parts:
-        for r in part.requests:
-            k = walk_key(r.walk)
-            first_part.setdefault(k, part)
-            waiting[id(part)].add(k)
-        waiting[id(part)].update(("task", t.label) for t in part.first)  # its files the walks do not make
-    total = sum(cost(p.walk) for p in planned.values()) + sum(
-        part.tasks_cost + sum(t.cost for t in part.first) for part in the_parts)
-    done_cost = 0.0
-    results: dict[str, dict] = {}
-    task_s: dict[str, tuple] = {}
-
-    def show() -> None:
-        if progress is not None:
-            progress(done_cost, total, "; ".join(j.label for j in sched.pending()))
-
+    run = _Run(the_parts, progress, t0)
     with Pool(opts.workers) as pool:
-        sched = Scheduler(pool, on_start=show)
-
-        def tell(what: str, c: float) -> None:
-            nonlocal done_cost
-            done_cost += c
-
-        def finished(part: Part) -> None:
-            try:
-                tasks = part.finish(results)
-            except Exception as err:  # noqa: BLE001 - an optional part's failure is a line of the report
-                if not part.optional:
-                    raise
-                part.error, tasks = f"{type(err).__name__}: {err}", []
-            for task in tasks:
-                sched.add(Job(task.fn, task.args, (part, task), task.cost, first=True, label=task.label))
-
-        for p in planned.values():
-            sched.add(Job(run_planned, (p,), p, cost(p.walk), affinity(p.walk), label=p.walk.label))
-        for part in the_parts:
-            for task in part.first:
-                sched.add(Job(task.fn, task.args, (part, task), task.cost, first=True, label=task.label))
-        sched.start()  # the workers walk; the plan here meanwhile
+        run.start(pool)  # the workers walk; the plan here meanwhile
         t1 = time.perf_counter()
         write_plan_files(cfg, folder)
         plan_s = time.perf_counter() - t1
-        show()
-        for part in the_parts:
-            if not waiting[id(part)]:
-                finished(part)
-        for job, status, out, wall, cpu in sched.run():
-            if isinstance(job.tag, tuple):  # a part's figures
-                part, task = job.tag
-                if status != "ok":
-                    if not part.optional:
-                        raise RuntimeError(f"{task.label}: {out}")
-                    part.error = out
-                else:
-                    part.rendered[task.label] = out
-                part.busy_s += wall
-                part.done_at = time.perf_counter() - t0
-                task_s[task.label] = (wall, cpu)
-                tell(task.label, task.cost)
-                w = waiting[id(part)]
-                if ("task", task.label) in w:
-                    w.discard(("task", task.label))
-                    if not w:
-                        finished(part)
-                continue
-            p = job.tag
-            res = out if status == "ok" else {"status": "error", "error": out, "metrics": None, "outputs": {},
-                                              "key": p.key, "wall_s": wall}
-            results[p.key] = res
-            first_part[p.key].busy_s += res.get("wall_s", 0.0)
-            tell(p.walk.label, cost(p.walk))
-            for part in the_parts:
-                w = waiting[id(part)]
-                if p.key in w:
-                    w.discard(p.key)
-                    if not w:
-                        finished(part)
+        run.show()
+        run.run()
     times = {"plan": (plan_s, plan_s)}
     for part in the_parts[1:]:
         times[part.name] = (part.busy_s, part.done_at)
     ground, line = None, None
     if opts.ground_sweep and cfg.plant.user_model is None:
         t1 = time.perf_counter()
-        ground, line = _ground_sweep(cfg, folder, opts, the_parts, results, progress)
+        ground, line = _ground_sweep(cfg, folder, opts, the_parts, run.results, progress)
         times["the walk on the ground"] = (time.perf_counter() - t1, time.perf_counter() - t0)
-    report_path, lines = _report(cfg, folder, opts, the_parts, results, t0, ground)
+    report_path, lines = _report(cfg, folder, opts, the_parts, run.results, t0, ground)
     if line:
         lines.append(line)
     times["total"] = time.perf_counter() - t0
-    walk_s = {p.walk.label: (results[k].get("wall_s", 0.0), results[k].get("cpu_s", 0.0))
-              for k, p in planned.items() if k in results}
-    return Reproduced(report_path, times, lines, len(planned), {**walk_s, **task_s})
+    walk_s = {p.walk.label: (run.results[k].get("wall_s", 0.0), run.results[k].get("cpu_s", 0.0))
+              for k, p in run.planned.items() if k in run.results}
+    return Reproduced(report_path, times, lines, len(run.planned), {**walk_s, **run.task_s})
 
 
 def _report(cfg, folder: Path, opts: Options, the_parts: list[Part], results: dict, t0: float,
