@@ -371,9 +371,9 @@ def fit_potential(pm, md_desc: np.ndarray, samples: int = 400, seed: int = 1) ->
                 sl = [slice(None)] * N_CHAIN
                 sl[p] = slice(1, 3)
                 active[idx[tuple(sl)].ravel()] = False
-        for k in np.nonzero(active)[0]:
-            cols.append(B[:, c, k])
-            where.append((c, int(k)))
+        for kk in np.nonzero(active)[0]:
+            cols.append(B[:, c, kk])
+            where.append((c, int(kk)))
     A = np.column_stack(cols)
     sol, *_ = np.linalg.lstsq(A, V, rcond=None)
     coef = np.zeros((chain.shape[0], N_GBASIS))

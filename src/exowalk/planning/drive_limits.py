@@ -444,7 +444,7 @@ def drive_torques(cfg: ExowalkConfig, wm, plan) -> dict:
     drive = np.empty((n, len(JOINTS)))
     lim = np.asarray(d.torque_limit, dtype=np.float64)
     mu = float(cfg.plant.ground.friction)
-    jobs = [(wm, share, (_Scaled(e, his), lim, mu), whole, drive)]
+    jobs: list[tuple] = [(wm, share, (_Scaled(e, his), lim, mu), whole, drive)]
     if e.any():  # his walk (his own ground wrench, no crutch), one sample ahead of the whole's pair
         jobs.insert(0, (his_model_for(cfg), 0.0, None, None, his))
     stance_torques_of(jobs, corr.motion, feet)
