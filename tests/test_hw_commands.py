@@ -56,10 +56,16 @@ def _run(w, t0: float, t1: float):
 
 
 # -- the walk ---------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def walk(planned):
+    return _walk(planned)
+
+
 @settings(max_examples=40, deadline=None)
 @given(t=st.floats(0.0, 60.0))
-def test_with_nothing_changed_the_walk_is_the_plan_bit_for_bit(planned, t):
-    w = _walk(planned)
+def test_with_nothing_changed_the_walk_is_the_plan_bit_for_bit(planned, walk, t):
+    w = walk
+    w.reset()
     traj = planned[1].trajectory
     a, b = Reference(), Reference()
     tau = w.sample_into(t, a)
