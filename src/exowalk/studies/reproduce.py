@@ -235,13 +235,26 @@ def paper_config(cfg):
     return paper
 
 
+def _metrics_by_controller(requests, results) -> dict:
+    """Each comparison walk's metrics by its controller (a failed walk raises its error)."""
+    from exowalk.studies.walks import raise_error, result_of
+
+    metrics = {}
+    for r in requests:
+        res = result_of(results, r.walk)
+        if res["status"] != "ok":
+            raise_error(res)
+        metrics[r.walk.controller] = res["metrics"]
+    return metrics
+
+
 def parts(cfg, folder: Path, opts: Options) -> list[Part]:
     """The parts of the run (the module docstring), in the report's order of the time line."""
     import json
 
     from exowalk.studies import comparison as cmp
     from exowalk.studies import floor, model_study
-    from exowalk.studies.walks import raise_error, result_of
+    from exowalk.studies.walks import result_of
 
     folder = Path(folder)
     paper = paper_config(cfg)
@@ -256,14 +269,8 @@ def parts(cfg, folder: Path, opts: Options) -> list[Part]:
                                       label="the comparison: ")
 
     def finish_comparison(results) -> list[Task]:
-        metrics = {}
-        for r in cmp_req:
-            res = result_of(results, r.walk)
-            if res["status"] != "ok":
-                raise_error(res)
-            metrics[r.walk.controller] = res["metrics"]
         cmp_dir.mkdir(parents=True, exist_ok=True)
-        cmp.write_comparison(cmp_dir, metrics)
+        cmp.write_comparison(cmp_dir, _metrics_by_controller(cmp_req, results))
         return [Task(_comparison_figures, (str(cmp_dir), str(folder)), "Fig. 16 and the claims", 5.0)]
 
     out.append(Part("the comparison", cmp_req, finish_comparison, 5.0))
@@ -302,14 +309,8 @@ def parts(cfg, folder: Path, opts: Options) -> list[Part]:
                                           figures=True, logs="none", label="units: ")
 
         def finish_units(results) -> list[Task]:
-            metrics = {}
-            for r in mot_req:
-                res = result_of(results, r.walk)
-                if res["status"] != "ok":
-                    raise_error(res)
-                metrics[r.walk.controller] = res["metrics"]
             mot_dir.mkdir(parents=True, exist_ok=True)
-            cmp.write_comparison(mot_dir, metrics)
+            cmp.write_comparison(mot_dir, _metrics_by_controller(mot_req, results))
             return [Task(_units_figures, (str(mot_dir), str(folder), scale), "the units experiment's figures", 4.0)]
 
         out.append(Part("the units experiment", mot_req, finish_units, 4.0))
