@@ -137,7 +137,7 @@ def row_of(res: dict) -> dict:
     cfg = res["config"]
     row["wearer"] = (cfg.get("wearer") or {}).get("kind") or "healthy"
     row["support"] = float(cfg["plant"].get("ground", {}).get("crutch", {}).get("weight_support", 0.0))
-    row["phase"] = (cfg.get("control") or {}).get("phase") or "contact"
+    row["phase"] = (cfg.get("control") or {}).get("phase") or "clock"  # the default (config: control.phase)
     if res.get("status") == "error":
         row["error"] = res.get("error", "")
         return row
