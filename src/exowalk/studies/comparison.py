@@ -160,7 +160,7 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
         ``{name: metrics}``, each metrics.json's content (MAE / RMSE [deg] per joint,
         :func:`exowalk.analysis.metrics.of_log`).
     """
-    from exowalk.studies.walks import raise_error, result_of, run_walks
+    from exowalk.studies.walks import metrics_by_controller, run_walks
 
     check_comparison(cfg, controllers, seed, logs)
     folder = Path(folder)
@@ -169,12 +169,7 @@ def run_comparison(cfg, folder: Path, controllers=DEFAULT_CONTROLLERS, duration:
     done = run_walks(requests, workers,
                      on_done=lambda p, r: r["status"] == "ok" and echo(summary_line(p.walk.controller, r["metrics"],
                                                                                     r["loop_s"])))
-    results = {}
-    for r in requests:
-        res = result_of(done, r.walk)
-        if res["status"] != "ok":
-            raise_error(res)
-        results[r.walk.controller] = res["metrics"]
+    results = metrics_by_controller(requests, done)
     write_comparison(folder, results)
     if figures:
         comparison_figures(folder)

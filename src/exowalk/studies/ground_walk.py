@@ -104,7 +104,7 @@ def walk_on_ground(cfg, folder, controllers, duration=None, seed=None, echo=prin
     ExowalkError
         A walk that cannot be planned or run (e.g. no plan the drives can execute on the ground).
     """
-    from exowalk.studies.walks import raise_error, result_of, run_walks
+    from exowalk.studies.walks import metrics_by_controller, run_walks
 
     requests = ground_requests(cfg, folder, controllers, duration, seed, figures)
 
@@ -113,11 +113,4 @@ def walk_on_ground(cfg, folder, controllers, duration=None, seed=None, echo=prin
             echo(f"{p.walk.controller} on the ground: {r['metrics']['duration_s']:.1f} s in {r['loop_s']:.1f} s; "
                  + ground_summary(r["metrics"]))
 
-    done = run_walks(requests, workers, on_done=said)
-    out = {}
-    for r in requests:
-        res = result_of(done, r.walk)
-        if res["status"] != "ok":
-            raise_error(res)
-        out[r.walk.controller] = res["metrics"]
-    return out
+    return metrics_by_controller(requests, run_walks(requests, workers, on_done=said))

@@ -235,26 +235,13 @@ def paper_config(cfg):
     return paper
 
 
-def _metrics_by_controller(requests, results) -> dict:
-    """Each comparison walk's metrics by its controller (a failed walk raises its error)."""
-    from exowalk.studies.walks import raise_error, result_of
-
-    metrics = {}
-    for r in requests:
-        res = result_of(results, r.walk)
-        if res["status"] != "ok":
-            raise_error(res)
-        metrics[r.walk.controller] = res["metrics"]
-    return metrics
-
-
 def parts(cfg, folder: Path, opts: Options) -> list[Part]:
     """The parts of the run (the module docstring), in the report's order of the time line."""
     import json
 
     from exowalk.studies import comparison as cmp
     from exowalk.studies import floor, model_study
-    from exowalk.studies.walks import result_of
+    from exowalk.studies.walks import metrics_by_controller, result_of
 
     folder = Path(folder)
     paper = paper_config(cfg)
@@ -270,7 +257,7 @@ def parts(cfg, folder: Path, opts: Options) -> list[Part]:
 
     def finish_comparison(results) -> list[Task]:
         cmp_dir.mkdir(parents=True, exist_ok=True)
-        cmp.write_comparison(cmp_dir, _metrics_by_controller(cmp_req, results))
+        cmp.write_comparison(cmp_dir, metrics_by_controller(cmp_req, results))
         return [Task(_comparison_figures, (str(cmp_dir), str(folder)), "Fig. 16 and the claims", 5.0)]
 
     out.append(Part("the comparison", cmp_req, finish_comparison, 5.0))
@@ -310,7 +297,7 @@ def parts(cfg, folder: Path, opts: Options) -> list[Part]:
 
         def finish_units(results) -> list[Task]:
             mot_dir.mkdir(parents=True, exist_ok=True)
-            cmp.write_comparison(mot_dir, _metrics_by_controller(mot_req, results))
+            cmp.write_comparison(mot_dir, metrics_by_controller(mot_req, results))
             return [Task(_units_figures, (str(mot_dir), str(folder), scale), "the units experiment's figures", 4.0)]
 
         out.append(Part("the units experiment", mot_req, finish_units, 4.0))

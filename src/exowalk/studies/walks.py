@@ -602,3 +602,14 @@ def result_of(results: dict[str, dict], walk: Walk) -> dict:
     """The result of ``walk`` (by its key), with its metrics named as ``walk`` asked."""
     res = results[walk_key(walk)]
     return {**res, "metrics": metrics_as(res, walk.controller)}
+
+
+def metrics_by_controller(requests, results: dict[str, dict]) -> dict:
+    """Each request's walk metrics by its controller (a failed walk raises its error here)."""
+    out = {}
+    for r in requests:
+        res = result_of(results, r.walk)
+        if res["status"] != "ok":
+            raise_error(res)
+        out[r.walk.controller] = res["metrics"]
+    return out
