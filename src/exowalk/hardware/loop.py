@@ -182,10 +182,8 @@ class RealtimeLoop:
         ses = self.session
         first = name == "stop" and ses.requests == 0
         e = ses.command(name, source, t)
-        if name == "estop" and e is not None and e.accepted:
+        if name == "estop":  # always accepted, and acts even past the logbook's limit
             self.sup.request_estop()
-        elif name == "estop":
-            self.sup.request_estop()  # past the logbook's limit an e-stop still acts
         if first and ses.requests == 1 and not self.stop_reason:
             self.stop_reason = source
         if e is not None and self.echo is not None:

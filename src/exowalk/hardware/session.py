@@ -68,6 +68,7 @@ import numpy as np
 from exowalk.config.hardware import HardwareConfig
 from exowalk.errors import ExowalkError
 from exowalk.hardware.commands import COMMAND_INDEX, CommandBook, Entry
+from exowalk.hardware.supervisor import REFERENCE_HEADROOM
 from exowalk.hardware.walk import WalkSchedule, smoothstep
 from exowalk.joints import JOINTS, N_JOINTS
 from exowalk.planning.stopping import JointStop, StopTable
@@ -108,7 +109,8 @@ class Session:
         self.q_stand = self.gait0.q.copy()
         self.q_hold = self.q_stand.copy()  # the standing pose held (the stop's last pose)
         a = cfg.adjust
-        self.walk = walk or WalkSchedule(trajectory, None, step_boundaries(stops, trajectory), 0.9 * self.v_lim,
+        self.walk = walk or WalkSchedule(trajectory, None, step_boundaries(stops, trajectory),
+                                         REFERENCE_HEADROOM * self.v_lim,
                                          a.speed_step, a.speed_min, a.speed_max)
         self.book = CommandBook()
         self.ramp_time = float(cfg.start_ramp)

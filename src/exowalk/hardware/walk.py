@@ -192,14 +192,7 @@ class WalkSchedule:
                 self.tau, self.t_last = p[0], t_b
             else:
                 self.tau, self.t_last = tau, t_walk
-                if self.step == 0:
-                    self.base.sample_into(tau, ref)
-                    if self.rate != 1.0:
-                        ref.dq *= self.rate
-                        ref.ddq *= self.rate * self.rate
-                else:
-                    self._path(self.step, tau, self._ra)
-                    _scaled_into(self._ra, self.rate, 0.0, ref)
+                self._walked(self.step, self.rate, tau, ref)
                 ref.t = tau
                 ref.phase = gait_phase(tau, self.ps, self.T)
                 return tau
@@ -252,13 +245,13 @@ class WalkSchedule:
         """The reference at a future boundary ``tau`` once any change under way has been walked
         (path and speed of the last change), for planning a stop there."""
         j, r = (self._to, self._r1) if self.blending else (self.step, self.rate)
+        return self._walked(j, r, tau, out)
+
+    def _walked(self, j: int, r: float, tau: float, out: Reference) -> Reference:
+        """Path ``j`` at plan time ``tau`` walked at the steady rate ``r``: ``dq = Q' r``,
+        ``ddq = Q'' r^2`` (the plan itself, bit for bit, at ``j = 0``, ``r = 1``)."""
         self._path(j, tau, out)
-        out.dq *= r
-        out.ddq *= r * r
+        if r != 1.0:
+            out.dq *= r
+            out.ddq *= r * r
         return out
-
-
-def _scaled_into(src: Reference, r: float, _dr: float, out: Reference) -> None:
-    out.q[:] = src.q
-    np.multiply(src.dq, r, out=out.dq)
-    np.multiply(src.ddq, r * r, out=out.ddq)

@@ -14,17 +14,16 @@ import numpy as np
 
 from exowalk.config import ExowalkConfig
 from exowalk.hardware.session import step_boundaries
+from exowalk.hardware.supervisor import REFERENCE_HEADROOM
 from exowalk.hardware.walk import WalkSchedule
 from exowalk.reference import JointTrajectory
-
-REFERENCE_SHARE = 0.9  # of hardware.safety.velocity_limit a reference may use
 
 
 def speed_limit(cfg: ExowalkConfig) -> np.ndarray:
     """Per joint, the fastest reference the drives and the supervisor allow [rad/s]."""
     from exowalk.model.drive import drive_params
 
-    v = REFERENCE_SHARE * np.asarray(cfg.hardware.safety.velocity_limit, dtype=np.float64)
+    v = REFERENCE_HEADROOM * np.asarray(cfg.hardware.safety.velocity_limit, dtype=np.float64)
     return np.minimum(v, float(drive_params(cfg.plant.drive).speed_limit))
 
 
